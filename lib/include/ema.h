@@ -1,0 +1,9 @@
+/* ema: experimental modal analysis toolkit with an in-plane tire model. Umbrella header. */
+#ifndef EMA_H
+#define EMA_H
+#include "ema/status.h"
+#include "ema/io.h"
+#include "ema/points.h"
+#include "ema/frfset.h"
+#include "ema/modes.h"
+#endif

@@ -1,0 +1,135 @@
+/* Atomic output files, the FFTW planner lock and direction names. */
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include "ema/io.h"
+#include "ema/points.h"
+#include "fftw_private.h"
+#include "internal.h"
+
+/* FFTW's planner keeps global state of its own; this lock only serialises access to it. */
+static pthread_mutex_t fftw_planner_mutex = PTHREAD_MUTEX_INITIALIZER;
+
+void ema_fftw_lock(void)
+{
+    pthread_mutex_lock(&fftw_planner_mutex);
+}
+
+void ema_fftw_unlock(void)
+{
+    pthread_mutex_unlock(&fftw_planner_mutex);
+}
+
+void ema_outfile_tmp_name(char *buf, size_t cap, const char *path, long pid)
+{
+    snprintf(buf, cap, "%s.tmp.%ld", path, pid);
+}
+
+ema_status ema_outfile_open(ema_outfile *of, const char *path, ema_error *err)
+{
+    memset(of, 0, sizeof *of);
+    if (!path || !path[0])
+        return ema_fail(err, EMA_EINVAL, "empty output path");
+    if (strlen(path) >= sizeof of->path)
+        return ema_fail(err, EMA_EINVAL, "%.64s...: output path too long", path);
+    ema_strlcpy(of->path, path, sizeof of->path);
+    if (strcmp(path, "-") == 0) {
+        of->is_stdout = 1;
+        of->fp = stdout;
+        return EMA_OK;
+    }
+    ema_outfile_tmp_name(of->tmp_path, sizeof of->tmp_path, path, (long)getpid());
+    of->fp = fopen(of->tmp_path, "wb");
+    if (!of->fp) {
+        int e = errno;
+        of->tmp_path[0] = '\0';
+        return ema_fail(err, EMA_EIO, "%s: cannot create: %s", path, strerror(e));
+    }
+    return EMA_OK;
+}
+
+ema_status ema_outfile_commit(ema_outfile *of, ema_error *err)
+{
+    if (!of->fp)
+        return ema_fail(err, EMA_EINVAL, "%s: output not open", of->path);
+    if (of->is_stdout) {
+        int bad = fflush(stdout) != 0 || ferror(stdout);
+        of->fp = NULL;
+        return bad ? ema_fail(err, EMA_EIO, "-: write error on stdout") : EMA_OK;
+    }
+    int bad = ferror(of->fp) || fflush(of->fp) != 0;
+    int e = errno;
+    if (!bad && fsync(fileno(of->fp)) != 0 && errno != EINVAL)
+        bad = 1, e = errno;
+    if (fclose(of->fp) != 0 && !bad)
+        bad = 1, e = errno;
+    of->fp = NULL;
+    if (!bad && rename(of->tmp_path, of->path) != 0)
+        bad = 1, e = errno;
+    if (bad) {
+        unlink(of->tmp_path);
+        of->tmp_path[0] = '\0';
+        return ema_fail(err, EMA_EIO, "%s: write failed: %s", of->path, strerror(e));
+    }
+    of->tmp_path[0] = '\0';
+    return EMA_OK;
+}
+
+void ema_outfile_abort(ema_outfile *of)
+{
+    if (of->fp && !of->is_stdout)
+        fclose(of->fp);
+    of->fp = NULL;
+    if (of->tmp_path[0])
+        unlink(of->tmp_path);
+    of->tmp_path[0] = '\0';
+}
+
+static const struct {
+    const char *name;
+    int code;
+} dir_names[] = {
+    {"scalar", 0}, {"radial", 1}, {"tangential", 2}, {"axial", 3},
+    {"+radial", 1}, {"+tangential", 2}, {"+axial", 3},
+    {"-radial", -1}, {"-tangential", -2}, {"-axial", -3},
+    {"x", 1}, {"y", 2}, {"z", 3}, {"+x", 1}, {"+y", 2}, {"+z", 3}, {"-x", -1}, {"-y", -2},
+    {"-z", -3},
+};
+
+int ema_direction_parse(const char *name, int *code)
+{
+    if (!name)
+        return -1;
+    for (size_t i = 0; i < sizeof dir_names / sizeof dir_names[0]; i++)
+        if (strcasecmp(name, dir_names[i].name) == 0) {
+            *code = dir_names[i].code;
+            return 0;
+        }
+    return -1;
+}
+
+const char *ema_direction_name(int code)
+{
+    switch (code) {
+    case 0: return "scalar";
+    case 1: return "radial";
+    case 2: return "tangential";
+    case 3: return "axial";
+    case -1: return "-radial";
+    case -2: return "-tangential";
+    case -3: return "-axial";
+    case 4: return "rx";
+    case 5: return "ry";
+    case 6: return "rz";
+    case -4: return "-rx";
+    case -5: return "-ry";
+    case -6: return "-rz";
+    default: return "unknown";
+    }
+}

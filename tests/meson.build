@@ -1,0 +1,61 @@
+# One cmocka program per library module (built as soon as its file exists), plus end-to-end CLI
+# tests (shell scripts in cli/) and the bad-input catalogue.
+test_env = environment()
+test_env.set('CMOCKA_MESSAGE_OUTPUT', 'TAP')
+test_env.set('EMA_TEST_DATA', meson.current_source_dir() / 'data')
+test_env.set('EMA_SOURCE_ROOT', meson.project_source_root())
+test_env.set('EMA_BIN', ema_exe.full_path())
+
+cmocka_dep = dependency('cmocka')
+unit_tests = {
+  # name: [suites, timeout_s]
+  'status': [['unit'], 30],
+  'campaign': [['unit'], 60],
+  'recording': [['unit'], 60],
+  'frf': [['unit'], 120],
+  'frf_real': [['real-data'], 120],
+  'uff': [['unit', 'real-data'], 120],
+  'modes': [['unit'], 60],
+  'lsce': [['unit'], 300],
+  'plscf': [['unit'], 300],
+  'lsce_real': [['real-data'], 300],
+  'synth': [['unit'], 120],
+  'mac': [['unit'], 60],
+  'tire': [['unit'], 300],
+  'tire_fit': [['unit'], 600],
+  'simulate': [['unit'], 300],
+  'diagnose': [['unit'], 600],
+  'plot': [['unit'], 120],
+}
+foreach name, spec : unit_tests
+  src = 'test_' + name + '.c'
+  if fs.exists(src)
+    exe = executable('test_' + name, src, dependencies: [ema_private_dep, cmocka_dep])
+    test(name, exe, suite: spec[0], timeout: spec[1], protocol: 'tap', env: test_env)
+  endif
+endforeach
+
+# End-to-end tests of the `ema` command: each cli/<name>.sh runs the built tool.
+sh = find_program('bash')
+cli_tests = {
+  'cli-basic': [['cli'], 60],
+  'cli-frf': [['cli'], 300],
+  'cli-modes': [['cli'], 300],
+  'cli-mac': [['cli'], 120],
+  'cli-tire': [['cli'], 600],
+  'chain-tire': [['chain'], 900],
+  'cli-diagnose': [['chain'], 900],
+  'cli-report': [['cli'], 900],
+  'cli-interrupt': [['cli'], 120],
+}
+foreach name, spec : cli_tests
+  script = 'cli' / name + '.sh'
+  if fs.exists(script)
+    test(name, sh, args: [files(script)], suite: spec[0], timeout: spec[1], protocol: 'tap',
+      env: test_env, depends: [ema_exe])
+  endif
+endforeach
+if fs.exists('bad-input/run.sh')
+  test('bad-input', sh, args: [files('bad-input/run.sh')], suite: ['bad-input'], timeout: 600,
+    protocol: 'tap', env: test_env, depends: [ema_exe])
+endif
