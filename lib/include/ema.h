@@ -6,4 +6,5 @@
 #include "ema/points.h"
 #include "ema/frfset.h"
 #include "ema/modes.h"
+#include "ema/tire.h"
 #endif
