@@ -15,6 +15,8 @@
 
 #include <stddef.h>
 #include "ema/status.h"
+#include "ema/frfset.h"
+#include "ema/modes.h"
 
 /* Damping models. */
 typedef enum ema_tire_damping {
@@ -70,5 +72,124 @@ EMA_API ema_status ema_tire_continuous(const ema_tire_params *p, int n, double f
 EMA_API ema_status ema_tire_params_read(const char *path, ema_tire_params *p, ema_error *err);
 EMA_API ema_status ema_tire_params_write(const char *path, const ema_tire_params *p,
                                          ema_error *err);
+
+/* ---- Finite-difference model (lib/src/tire_fd.c) ----
+ * The tread is cut into N segments of length ds = 2 pi R / N around the circumference; segment i
+ * sits at angle 360 i / N degrees. DOF i (0..N-1) is the radial displacement w_i of tread segment
+ * i, DOF N + i that of sidewall mass i, v_i. Bending uses the curvature
+ * (w_{i-1} - 2 w_i + w_{i+1}) / ds^2 at every segment, tension the slope (w_{i+1} - w_i) / ds of
+ * every link, both periodic; masses are lumped (diagonal M). With uniform values the stiffness is
+ *   K_ww = ds [EI C4 / ds^4 + T C2 / ds^2 + k1 I],  K_wv = -k1 ds I,  K_vv = (k1 + k2) ds I,
+ * C2 = circulant(-1, 2, -1), C4 = C2^2, so the harmonic n has the symbols
+ * (2 - 2 cos(2 pi n / N)) / ds^2 in place of kappa^2 and its square in place of kappa^4. */
+
+/* A finite-difference model with per-segment values, so that non-uniform mass and stiffness
+ * (sensor masses, a stiff splice) can be represented. Plain data: every array has n_segments
+ * entries and is owned by the struct; ema_tire_fd_alloc() fills it uniformly from parameters,
+ * the caller may then change entries; release with ema_tire_fd_free(). */
+typedef struct ema_tire_fd {
+    int n_segments;                   /* N, >= 3 */
+    double segment_length_m;          /* ds = 2 pi R / N, m */
+    double *tread_mass_kg;            /* lumped tread mass of segment i, kg, > 0 (m_t ds) */
+    double *sidewall_mass_kg;         /* lumped sidewall mass i, kg, > 0 (m_s ds) */
+    double *bending_stiffness_n_m2;   /* EI at segment i (its curvature term), N m^2, >= 0 */
+    double *tension_n;                /* T on the link from segment i to i + 1 (mod N), N, >= 0 */
+    double *k1_n_per_m;               /* spring tread i - sidewall mass i, N/m, > 0 (k1 ds) */
+    double *k2_n_per_m;               /* spring sidewall mass i - rim, N/m, > 0 (k2 ds) */
+    ema_tire_params params;           /* the parameters it came from: damping model, R */
+} ema_tire_fd;
+
+/* Allocate a uniform model of n_segments segments from p.
+ * Returns EMA_OK, EMA_EINVAL (p out of range, n_segments < 3), EMA_ENOMEM. */
+EMA_API ema_status ema_tire_fd_alloc(const ema_tire_params *p, int n_segments, ema_tire_fd **out,
+                                     ema_error *err);
+
+/* Release a model; NULL is a no-op. */
+EMA_API void ema_tire_fd_free(ema_tire_fd *fd);
+
+/* Check every per-segment value (detail names it: "k1_n_per_m[3] = 0: expected > 0"). */
+EMA_API ema_status ema_tire_fd_check(const ema_tire_fd *fd, ema_error *err);
+
+/* Assemble the stiffness K (2N x 2N, column-major, leading dimension ld >= 2N, N/m, fully
+ * stored, symmetric) and the diagonal of the lumped mass matrix m (2N entries, kg).
+ * Returns EMA_OK, EMA_EINVAL (bad model or ld). */
+EMA_API ema_status ema_tire_fd_assemble(const ema_tire_fd *fd, double *K, size_t ld, double *m,
+                                        ema_error *err);
+
+/* Undamped frequencies of harmonic n (0 <= n <= N/2) of the uniform FD model with parameters p,
+ * from the stencil symbols (block-circulant structure, exact): f_hz[0] same-direction,
+ * f_hz[1] opposite-direction; ratio[0..1] = V/W or NULL. */
+EMA_API ema_status ema_tire_fd_harmonic(const ema_tire_params *p, int n_segments, int n,
+                                        double f_hz[2], double ratio[2], ema_error *err);
+
+/* The whole spectrum of the uniform FD model by the DFT path: f_same_hz[n] and f_opposite_hz[n]
+ * for n = 0..N/2 (arrays of N/2 + 1 entries, caller-owned). Any N >= 3. */
+EMA_API ema_status ema_tire_fd_spectrum(const ema_tire_params *p, int n_segments,
+                                        double *f_same_hz, double *f_opposite_hz, ema_error *err);
+
+/* How ema_tire_modes() computes the modes. */
+typedef enum ema_tire_solver {
+    EMA_TIRE_SOLVER_DFT = 0,        /* FD model, per-harmonic 2x2 problems (exact, fast) */
+    EMA_TIRE_SOLVER_DENSE = 1,      /* FD model, assembled 2N x 2N generalized eigenproblem */
+    EMA_TIRE_SOLVER_CONTINUOUS = 2  /* closed form of the continuous model, sampled at the nodes */
+} ema_tire_solver;
+
+/* Node numbers: tread segment i is node 1 + i, sidewall mass i node 1001 + i. */
+enum { EMA_TIRE_TREAD_NODE0 = 1, EMA_TIRE_SIDEWALL_NODE0 = 1001, EMA_TIRE_MAX_SEGMENTS = 1000 };
+
+/* Modes of the model with n_segments segments and wavenumbers 0..max_wavenumber (-1: all,
+ * N/2), sorted by frequency; a doublet (0 < n < N/2) gives two modes, cos(n theta) first, then
+ * sin(n theta), oriented so that the tread's projection on that pattern is positive; n = 0 and
+ * n = N/2 give one. Each mode has family, n, the damping ratio of the damping model, and a real
+ * shape over the 2N DOFs (tread nodes 1.., sidewall nodes 1001.., radial) normalised to
+ * phi^T M phi = 1 with M the lumped masses in kg ("mass-normalised"); the set has the points
+ * table (part, angle). The continuous solver samples its closed-form shapes at the same nodes
+ * and normalises them with the same M. out: new set, free with ema_mode_set_free().
+ * Returns EMA_OK, EMA_EINVAL (p out of range, n_segments < 3 or > 1000, max_wavenumber > N/2),
+ * EMA_ENOMEM, EMA_ENOCONV (eigensolver). */
+EMA_API ema_status ema_tire_modes(const ema_tire_params *p, int n_segments, ema_tire_solver solver,
+                                  int max_wavenumber, ema_mode_set **out, ema_error *err);
+
+/* Modes of a general (possibly non-uniform) FD model by the dense eigenproblem; family from the
+ * sign of sum w_i v_i, n from the dominant harmonic of the tread shape. Degenerate pairs are
+ * oriented as in ema_tire_modes(). Same returns as ema_tire_modes(). */
+EMA_API ema_status ema_tire_fd_modes(const ema_tire_fd *fd, int max_wavenumber,
+                                     ema_mode_set **out, ema_error *err);
+
+/* Damping ratio the damping model of p gives a mode of the family (0 same-direction,
+ * 1 opposite-direction), wavenumber n and natural frequency f_hz. */
+EMA_API double ema_tire_damping_ratio(const ema_tire_params *p, int family, int n, double f_hz);
+
+/* How ema_tire_frf() computes transfer functions. */
+typedef enum ema_tire_frf_method {
+    EMA_TIRE_FRF_MODAL = 0,  /* modal superposition over all 2N modes */
+    EMA_TIRE_FRF_DIRECT = 1  /* complex dense solve of (K + i omega C - omega^2 M) x = f */
+} ema_tire_frf_method;
+
+/* What ema_tire_frf() computes: every (excitation, response) pair. An angle maps to the nearest
+ * segment, round(angle N / 360) mod N. */
+typedef struct ema_tire_frf_config {
+    size_t n_excite;             /* excitation points, >= 1 */
+    const double *excite_deg;    /* tread angles of the 1 N radial point forces, degrees */
+    size_t n_resp;               /* response points, >= 1 */
+    const double *resp_deg;      /* response angles, degrees */
+    const int *resp_sidewall;    /* per response: 1 = sidewall mass, 0 = tread; NULL = tread */
+    double f0_hz;                /* first line, Hz, >= 0 */
+    double df_hz;                /* line spacing, Hz, > 0 */
+    size_t n_freq;               /* lines, >= 1 */
+    ema_frf_type type;           /* response quantity (accelerance by default) */
+    ema_tire_frf_method method;
+} ema_tire_frf_config;
+
+/* Defaults: no points, 0..400 Hz by 0.25 Hz, accelerance, modal superposition. */
+EMA_API void ema_tire_frf_config_default(ema_tire_frf_config *cfg);
+
+/* Transfer functions of the FD model fd: FRF e * n_resp + r is response r over excitation e.
+ * Damping: C = alpha M + beta K (Rayleigh / stiffness) or, for modal damping,
+ * C = M Phi diag(2 zeta_r omega_r) Phi^T M, so both methods describe the same system.
+ * The set has nodes, radial directions and the points used; no coherence.
+ * Returns EMA_OK, EMA_EINVAL (bad config or model), EMA_ENOMEM, EMA_ENOCONV, EMA_ESINGULAR. */
+EMA_API ema_status ema_tire_frf(const ema_tire_fd *fd, const ema_tire_frf_config *cfg,
+                                ema_frf_set **out, ema_error *err);
 
 #endif
