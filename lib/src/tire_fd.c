@@ -2,6 +2,7 @@
  * paths, damping, and transfer functions by modal superposition or a direct solve
  * (docs/tire-model.md). */
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -561,4 +562,270 @@ ema_status ema_tire_modes(const ema_tire_params *p, int n_segments, ema_tire_sol
         return ema_fail(err, EMA_EINVAL, "solver = %d: expected dft, dense or continuous",
                         (int)solver);
     }
+}
+
+/* ---- transfer functions ---- */
+
+void ema_tire_frf_config_default(ema_tire_frf_config *cfg)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->f0_hz = 0.0;
+    cfg->df_hz = 0.25;
+    cfg->n_freq = 1601;
+    cfg->type = EMA_FRF_ACCELERANCE;
+    cfg->method = EMA_TIRE_FRF_MODAL;
+}
+
+static int angle_segment(double deg, int N)
+{
+    double x = deg / 360.0 * N;
+    long s = lround(x) % N;
+    if (s < 0)
+        s += N;
+    return (int)s;
+}
+
+/* Is fd exactly the uniform model ema_tire_fd_alloc() makes from its params? */
+static int fd_is_uniform(const ema_tire_fd *fd)
+{
+    ema_tire_fd *u;
+    if (ema_tire_fd_alloc(&fd->params, fd->n_segments, &u, NULL))
+        return 0;
+    int same = fabs(u->segment_length_m - fd->segment_length_m) <=
+               1e-14 * fd->segment_length_m;
+    const double *a[6] = {fd->tread_mass_kg, fd->sidewall_mass_kg, fd->bending_stiffness_n_m2,
+                          fd->tension_n, fd->k1_n_per_m, fd->k2_n_per_m};
+    const double *b[6] = {u->tread_mass_kg, u->sidewall_mass_kg, u->bending_stiffness_n_m2,
+                          u->tension_n, u->k1_n_per_m, u->k2_n_per_m};
+    for (int k = 0; k < 6 && same; k++)
+        for (int i = 0; i < fd->n_segments && same; i++)
+            same = fabs(a[k][i] - b[k][i]) <= 1e-13 * fabs(b[k][i]);
+    ema_tire_fd_free(u);
+    return same;
+}
+
+/* All 2N modes: by the DFT path when the model is uniform, else by the dense path. */
+static ema_status all_modes(const ema_tire_fd *fd, ema_mode_set **ms, ema_error *err)
+{
+    if (fd_is_uniform(fd))
+        return ema_tire_modes(&fd->params, fd->n_segments, EMA_TIRE_SOLVER_DFT, -1, ms, err);
+    return ema_tire_fd_modes(fd, -1, ms, err);
+}
+
+static double complex to_type(double complex x, double w, ema_frf_type type)
+{
+    switch (type) {
+    case EMA_FRF_MOBILITY:
+        return I * w * x;
+    case EMA_FRF_RECEPTANCE:
+        return x;
+    case EMA_FRF_ACCELERANCE:
+    default:
+        return -w * w * x;
+    }
+}
+
+static ema_status frf_check(const ema_tire_frf_config *c, ema_error *err)
+{
+    if (!c)
+        return ema_fail(err, EMA_EINVAL, "FRF configuration: NULL");
+    if (c->n_excite < 1 || !c->excite_deg)
+        return ema_fail(err, EMA_EINVAL, "n_excite = %zu: expected >= 1 excitation angle",
+                        c->n_excite);
+    if (c->n_resp < 1 || !c->resp_deg)
+        return ema_fail(err, EMA_EINVAL, "n_resp = %zu: expected >= 1 response angle",
+                        c->n_resp);
+    for (size_t i = 0; i < c->n_excite; i++)
+        if (!isfinite(c->excite_deg[i]))
+            return ema_fail(err, EMA_EINVAL, "excite_deg[%zu]: expected a finite angle", i);
+    for (size_t i = 0; i < c->n_resp; i++)
+        if (!isfinite(c->resp_deg[i]))
+            return ema_fail(err, EMA_EINVAL, "resp_deg[%zu]: expected a finite angle", i);
+    if (!isfinite(c->f0_hz) || c->f0_hz < 0)
+        return ema_fail(err, EMA_EINVAL, "f0_hz = %g: expected >= 0", c->f0_hz);
+    if (!isfinite(c->df_hz) || !(c->df_hz > 0))
+        return ema_fail(err, EMA_EINVAL, "df_hz = %g: expected > 0", c->df_hz);
+    if (c->n_freq < 1)
+        return ema_fail(err, EMA_EINVAL, "n_freq = 0: expected >= 1");
+    if ((int)c->type < 0 || (int)c->type > EMA_FRF_RECEPTANCE)
+        return ema_fail(err, EMA_EINVAL, "type = %d: expected an FRF type", (int)c->type);
+    if ((int)c->method < 0 || (int)c->method > EMA_TIRE_FRF_DIRECT)
+        return ema_fail(err, EMA_EINVAL, "method = %d: expected modal or direct",
+                        (int)c->method);
+    return EMA_OK;
+}
+
+static ema_status frf_direct(const ema_tire_fd *fd, const ema_tire_frf_config *c,
+                             const int *edof, const int *rdof, ema_frf_set *set, ema_error *err)
+{
+    int N = fd->n_segments;
+    size_t n2 = 2 * (size_t)N, ne = c->n_excite;
+    double *K = ema_calloc(n2 * n2, sizeof *K), *C = ema_calloc(n2 * n2, sizeof *C);
+    double *m = ema_calloc(n2, sizeof *m);
+    double complex *Zm = ema_calloc(n2 * n2, sizeof *Zm), *X = ema_calloc(n2 * ne, sizeof *X);
+    lapack_int *ipiv = ema_calloc(n2, sizeof *ipiv);
+    ema_mode_set *ms = NULL;
+    ema_status st = EMA_OK;
+    if (!K || !C || !m || !Zm || !X || !ipiv) {
+        st = ema_fail(err, EMA_ENOMEM, "direct FRF solve of %zu DOF: out of memory", n2);
+        goto done;
+    }
+    if ((st = ema_tire_fd_assemble(fd, K, n2, m, err)))
+        goto done;
+    const ema_tire_params *p = &fd->params;
+    if (p->damping == EMA_TIRE_DAMPING_MODAL) {
+        /* C = M Phi diag(2 zeta_r omega_r) Phi^T M */
+        if ((st = all_modes(fd, &ms, err)))
+            goto done;
+        for (size_t r = 0; r < ms->n_modes; r++) {
+            const ema_mode *md = &ms->modes[r];
+            double g = 2.0 * md->damping_ratio * 2.0 * M_PI * md->frequency_hz;
+            for (size_t j = 0; j < n2; j++) {
+                double bj = g * m[j] * creal(md->shape[j]);
+                for (size_t i = 0; i < n2; i++)
+                    C[i + j * n2] += m[i] * creal(md->shape[i]) * bj;
+            }
+        }
+    } else {
+        double alpha = p->damping == EMA_TIRE_DAMPING_RAYLEIGH ? p->alpha_per_s : 0.0;
+        for (size_t j = 0; j < n2; j++)
+            for (size_t i = 0; i < n2; i++)
+                C[i + j * n2] = p->beta_s * K[i + j * n2] + (i == j ? alpha * m[i] : 0.0);
+    }
+    for (size_t k = 0; k < c->n_freq; k++) {
+        double w = 2.0 * M_PI * ema_frf_set_freq(set, k);
+        for (size_t j = 0; j < n2; j++)
+            for (size_t i = 0; i < n2; i++)
+                Zm[i + j * n2] = K[i + j * n2] - (i == j ? w * w * m[i] : 0.0) +
+                                 I * w * C[i + j * n2];
+        memset(X, 0, n2 * ne * sizeof *X);
+        for (size_t e = 0; e < ne; e++)
+            X[(size_t)edof[e] + e * n2] = 1.0;
+        lapack_int info = LAPACKE_zgesv(LAPACK_COL_MAJOR, (lapack_int)n2, (lapack_int)ne, Zm,
+                                        (lapack_int)n2, ipiv, X, (lapack_int)n2);
+        if (info < 0) {
+            st = ema_fail(err, EMA_EINTERNAL, "zgesv: argument %d is invalid", (int)-info);
+            goto done;
+        }
+        if (info > 0) {
+            st = ema_fail(err, EMA_ESINGULAR,
+                          "dynamic stiffness at %g Hz is singular (undamped resonance on a line)",
+                          w / (2.0 * M_PI));
+            goto done;
+        }
+        for (size_t e = 0; e < ne; e++)
+            for (size_t r = 0; r < c->n_resp; r++)
+                set->h[k + (e * c->n_resp + r) * c->n_freq] =
+                    to_type(X[(size_t)rdof[r] + e * n2], w, c->type);
+    }
+done:
+    free(K);
+    free(C);
+    free(m);
+    free(Zm);
+    free(X);
+    free(ipiv);
+    ema_mode_set_free(ms);
+    return st;
+}
+
+static ema_status frf_modal(const ema_tire_fd *fd, const ema_tire_frf_config *c,
+                            const int *edof, const int *rdof, ema_frf_set *set, ema_error *err)
+{
+    ema_mode_set *ms;
+    ema_status st = all_modes(fd, &ms, err);
+    if (st)
+        return st;
+    for (size_t e = 0; e < c->n_excite; e++)
+        for (size_t r = 0; r < c->n_resp; r++) {
+            double complex *h = set->h + (e * c->n_resp + r) * c->n_freq;
+            for (size_t k = 0; k < c->n_freq; k++) {
+                double w = 2.0 * M_PI * ema_frf_set_freq(set, k);
+                double complex x = 0.0;
+                for (size_t q = 0; q < ms->n_modes; q++) {
+                    const ema_mode *md = &ms->modes[q];
+                    double wr = 2.0 * M_PI * md->frequency_hz;
+                    double num = creal(md->shape[rdof[r]]) * creal(md->shape[edof[e]]);
+                    x += num / (wr * wr - w * w + 2.0 * I * md->damping_ratio * wr * w);
+                }
+                h[k] = to_type(x, w, c->type);
+            }
+        }
+    ema_mode_set_free(ms);
+    return EMA_OK;
+}
+
+ema_status ema_tire_frf(const ema_tire_fd *fd, const ema_tire_frf_config *cfg, ema_frf_set **out,
+                        ema_error *err)
+{
+    *out = NULL;
+    ema_status st = ema_tire_fd_check(fd, err);
+    if (st || (st = frf_check(cfg, err)))
+        return st;
+    int N = fd->n_segments;
+    if (N > EMA_TIRE_MAX_SEGMENTS)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected <= %d for FRFs", N,
+                        EMA_TIRE_MAX_SEGMENTS);
+    size_t ne = cfg->n_excite, nr = cfg->n_resp;
+    if (ne > SIZE_MAX / nr)
+        return ema_fail(err, EMA_EINVAL, "%zu x %zu FRFs: too many", ne, nr);
+    int *edof = ema_calloc(ne, sizeof *edof), *rdof = ema_calloc(nr, sizeof *rdof);
+    ema_point *pts = ema_calloc(ne + nr, sizeof *pts);
+    ema_frf_set *set = NULL;
+    if (!edof || !rdof || !pts) {
+        st = ema_fail(err, EMA_ENOMEM, "tire FRFs: out of memory");
+        goto done;
+    }
+    size_t np = 0;
+    for (size_t i = 0; i < ne + nr; i++) {
+        int resp = i >= ne;
+        size_t j = resp ? i - ne : i;
+        int seg = angle_segment(resp ? cfg->resp_deg[j] : cfg->excite_deg[j], N);
+        int side = resp && cfg->resp_sidewall && cfg->resp_sidewall[j];
+        int dof = seg + (side ? N : 0);
+        if (resp)
+            rdof[j] = dof;
+        else
+            edof[j] = dof;
+        int node = (side ? EMA_TIRE_SIDEWALL_NODE0 : EMA_TIRE_TREAD_NODE0) + seg;
+        int seen = 0;
+        for (size_t q = 0; q < np; q++)
+            seen |= pts[q].node == node;
+        if (!seen) {
+            ema_point *pt = &pts[np++];
+            pt->node = node;
+            snprintf(pt->label, sizeof pt->label, "%c%d", side ? 'S' : 'T', seg);
+            ema_strlcpy(pt->part, side ? "sidewall" : "tread", sizeof pt->part);
+            pt->angle_deg = 360.0 * seg / N;
+            pt->direction = EMA_DIR_RADIAL;
+        }
+    }
+    if ((st = ema_frf_set_alloc(&set, cfg->n_freq, ne * nr, 0, err)))
+        goto done;
+    set->f0_hz = cfg->f0_hz;
+    set->df_hz = cfg->df_hz;
+    set->type = cfg->type;
+    for (size_t e = 0; e < ne; e++)
+        for (size_t r = 0; r < nr; r++) {
+            size_t q = e * nr + r;
+            set->ref_node[q] = EMA_TIRE_TREAD_NODE0 + edof[e];
+            set->ref_dir[q] = EMA_DIR_RADIAL;
+            set->resp_node[q] = rdof[r] >= N ? EMA_TIRE_SIDEWALL_NODE0 + rdof[r] - N
+                                             : EMA_TIRE_TREAD_NODE0 + rdof[r];
+            set->resp_dir[q] = EMA_DIR_RADIAL;
+        }
+    if ((st = ema_frf_set_set_points(set, pts, np, err)))
+        goto done;
+    st = cfg->method == EMA_TIRE_FRF_DIRECT ? frf_direct(fd, cfg, edof, rdof, set, err)
+                                            : frf_modal(fd, cfg, edof, rdof, set, err);
+    if (st == EMA_OK) {
+        *out = set;
+        set = NULL;
+    }
+done:
+    free(edof);
+    free(rdof);
+    free(pts);
+    ema_frf_set_free(set);
+    return st;
 }
