@@ -6,5 +6,6 @@
 #include "ema/points.h"
 #include "ema/frfset.h"
 #include "ema/modes.h"
+#include "ema/simulate.h"
 #include "ema/tire.h"
 #endif
