@@ -8,4 +8,5 @@
 #include "ema/modes.h"
 #include "ema/simulate.h"
 #include "ema/tire.h"
+#include "ema/tire_fit.h"
 #endif
