@@ -6,7 +6,9 @@
 #include "ema/points.h"
 #include "ema/frfset.h"
 #include "ema/modes.h"
+#include "ema/uff.h"
 #include "ema/simulate.h"
+#include "ema/modal.h"
 #include "ema/tire.h"
 #include "ema/tire_fit.h"
 #endif

@@ -1,0 +1,321 @@
+/* Least-squares complex exponential (LSCE) pole estimation over a range of model orders, on the
+ * band's own time step, with one QR factorisation reused for every order. See docs/modal.md. */
+#include <lapacke.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ema/modal.h"
+#include "fftw_private.h"
+#include "internal.h"
+#include "modal_private.h"
+
+#define TWO_PI 6.283185307179586
+
+/* Response x reference grid of the set, when complete: resp_of[i], ref_of[i] per FRF. */
+typedef struct grid {
+    size_t n_resp, n_ref;
+    size_t *resp_of, *ref_of;
+} grid;
+
+static int same_dof(int n1, int d1, int n2, int d2)
+{
+    return n1 == n2 && d1 == d2;
+}
+
+/* Find the grid; returns 1 when every (response, reference) pair appears exactly once. */
+static int find_grid(const ema_frf_set *s, grid *g)
+{
+    size_t n = s->n_frf;
+    g->n_resp = g->n_ref = 0;
+    for (size_t i = 0; i < n; i++) {
+        size_t r = 0, q = 0;
+        for (r = 0; r < i; r++)
+            if (same_dof(s->resp_node[i], s->resp_dir[i], s->resp_node[r], s->resp_dir[r]))
+                break;
+        g->resp_of[i] = r < i ? g->resp_of[r] : g->n_resp++;
+        for (q = 0; q < i; q++)
+            if (same_dof(s->ref_node[i], s->ref_dir[i], s->ref_node[q], s->ref_dir[q]))
+                break;
+        g->ref_of[i] = q < i ? g->ref_of[q] : g->n_ref++;
+    }
+    if (g->n_resp * g->n_ref != n)
+        return 0;
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = 0; j < i; j++)
+            if (g->resp_of[i] == g->resp_of[j] && g->ref_of[i] == g->ref_of[j])
+                return 0;
+    return 1;
+}
+
+/* Mode vectors of the P poles z (per sample) from the virtual impulse responses y
+ * (L samples x nv columns, leading dimension L): least squares y[t] = sum_r c_r z_r^t over the
+ * first rows samples, columns scaled to unit norm. vec: P x nv, pole r at r * nv. */
+static void mode_vectors(const double complex *z, size_t P, const double complex *y, size_t L,
+                         size_t nv, double complex *a, double complex *b, double complex *vec)
+{
+    size_t rows = 4 * P + 16;
+    if (rows > L)
+        rows = L;
+    memset(vec, 0, P * nv * sizeof *vec);
+    if (rows < P)
+        return;
+    double *scale = malloc(P * sizeof *scale);
+    if (!scale)
+        return;
+    for (size_t r = 0; r < P; r++) {
+        double complex zr = z[r], w = 1;
+        double nrm = 0;
+        for (size_t t = 0; t < rows; t++) {
+            a[t + r * rows] = w;
+            nrm += creal(w * conj(w));
+            w *= zr;
+        }
+        nrm = sqrt(nrm);
+        scale[r] = nrm > 0 && isfinite(nrm) ? nrm : 1;
+        for (size_t t = 0; t < rows; t++)
+            a[t + r * rows] /= scale[r];
+    }
+    for (size_t c = 0; c < nv; c++)
+        memcpy(b + c * rows, y + c * L, rows * sizeof *b);
+    lapack_int info = LAPACKE_zgels(LAPACK_COL_MAJOR, 'N', (lapack_int)rows, (lapack_int)P,
+                                    (lapack_int)nv, a, (lapack_int)rows, b, (lapack_int)rows);
+    if (info == 0)
+        for (size_t r = 0; r < P; r++)
+            for (size_t c = 0; c < nv; c++)
+                vec[r * nv + c] = b[r + c * rows];
+    free(scale);
+}
+
+ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in,
+                          ema_stab_diagram **out, ema_error *err)
+{
+    ema_modal_config cfg = cfg_in ? *cfg_in : ema_modal_config_default();
+    *out = NULL;
+    ema_status st = ema_modal_config_check(&cfg, err);
+    if (st)
+        return st;
+    size_t k0, N;
+    if ((st = ema_modal_band_lines(set, cfg.band_hz, 8, &k0, &N, err)))
+        return st;
+    const size_t nf = set->n_frf;
+    const double df = set->df_hz, dt = 1.0 / ((double)N * df);
+    const double w_lo = TWO_PI * ema_frf_set_freq(set, k0);
+
+    /* Arrangement: m references per response when polyreference applies, else m = 1. */
+    grid g;
+    g.resp_of = ema_calloc(nf, sizeof *g.resp_of);
+    g.ref_of = ema_calloc(nf, sizeof *g.ref_of);
+    if (!g.resp_of || !g.ref_of) {
+        free(g.resp_of), free(g.ref_of);
+        return ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
+    }
+    size_t m = 1, n_resp = nf;
+    if (cfg.polyreference && find_grid(set, &g) && g.n_ref > 1 && g.n_resp > 1) {
+        m = g.n_ref;
+        n_resp = g.n_resp;
+    } else {
+        for (size_t i = 0; i < nf; i++)
+            g.resp_of[i] = i, g.ref_of[i] = 0;
+    }
+
+    size_t skip = (size_t)cfg.ir_skip;
+    size_t used = (size_t)floor(cfg.ir_fraction * (double)N);
+    size_t pmax = (size_t)cfg.order_max;
+    if (used <= skip + pmax + 1) {
+        free(g.resp_of), free(g.ref_of);
+        return ema_fail(err, EMA_EINVAL,
+                        "LSCE: %zu lines give %zu impulse-response samples: too few for model "
+                        "order %zu (lower --order-max or widen the band)",
+                        N, used > skip ? used - skip : 0, pmax);
+    }
+    size_t L = used - skip; /* samples used per impulse response */
+
+    double complex *ir = NULL, *G = NULL, *U = NULL, *Y = NULL, *A = NULL, *va = NULL,
+                   *vb = NULL, *vec = NULL, *comp = NULL, *z = NULL, *lam = NULL;
+    double *sv = NULL, *superb = NULL;
+    ema_diag_builder bld = {0};
+    lapack_complex_double *tau = NULL;
+
+    /* Impulse responses: h[n] = (1/N) sum_k H(f_lo + k df) e^{+2 pi i k n / N}, n = 0..N-1. */
+    ir = fftw_malloc(N * nf * sizeof *ir);
+    if (!ir) {
+        st = ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
+        goto done;
+    }
+    {
+        int nn = (int)N;
+        ema_fftw_lock();
+        fftw_plan plan = fftw_plan_many_dft(1, &nn, (int)nf, ir, NULL, 1, nn, ir, NULL, 1, nn,
+                                            FFTW_BACKWARD, FFTW_ESTIMATE);
+        ema_fftw_unlock();
+        if (!plan) {
+            st = ema_fail(err, EMA_EINTERNAL, "LSCE: FFTW plan failed");
+            goto done;
+        }
+        for (size_t i = 0; i < nf; i++)
+            for (size_t k = 0; k < N; k++)
+                ir[k + i * N] = set->h[k0 + k + i * set->n_freq] / (double)N;
+        fftw_execute(plan);
+        ema_fftw_lock();
+        fftw_destroy_plan(plan);
+        ema_fftw_unlock();
+    }
+
+    /* Per response a column of L*m values (reference blocks of L samples); virtual responses by
+     * SVD when there are more than max_virtual. */
+    size_t Lm = L * m;
+    G = ema_calloc(Lm * n_resp, sizeof *G);
+    if (!G) {
+        st = ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
+        goto done;
+    }
+    for (size_t i = 0; i < nf; i++)
+        memcpy(G + g.resp_of[i] * Lm + g.ref_of[i] * L, ir + i * N + skip, L * sizeof *G);
+    size_t K = n_resp;
+    if (n_resp > (size_t)cfg.max_virtual) {
+        size_t mn = n_resp < Lm ? n_resp : Lm;
+        sv = ema_calloc(mn, sizeof *sv);
+        superb = ema_calloc(mn, sizeof *superb);
+        U = ema_calloc(Lm * mn, sizeof *U);
+        if (!sv || !superb || !U) {
+            st = ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
+            goto done;
+        }
+        lapack_int info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'S', 'N', (lapack_int)Lm,
+                                         (lapack_int)n_resp, G, (lapack_int)Lm, sv, U,
+                                         (lapack_int)Lm, NULL, 1, superb);
+        if (info != 0) {
+            st = ema_fail(err, info < 0 ? EMA_EINTERNAL : EMA_ENOCONV,
+                          "LSCE: SVD of the impulse responses failed (info %d)", (int)info);
+            goto done;
+        }
+        K = (size_t)cfg.max_virtual < mn ? (size_t)cfg.max_virtual : mn;
+        while (K > 1 && sv[K - 1] <= 1e-13 * sv[0])
+            K--;
+        for (size_t j = 0; j < K; j++)
+            for (size_t t = 0; t < Lm; t++)
+                U[t + j * Lm] *= sv[j];
+        Y = U;
+        U = NULL;
+    } else {
+        Y = G;
+        G = NULL;
+    }
+
+    /* One least-squares matrix for the highest order: for every virtual response v and sample t
+     * (p_max <= t < L), the row [y_v[t-1]^T ... y_v[t-p]^T | y_v[t]^T] (each y^T is 1 x m). */
+    size_t cols = pmax * m + m, rows = K * (L - pmax);
+    if (rows < cols + pmax * m) {
+        st = ema_fail(err, EMA_EINVAL,
+                      "LSCE: %zu equations for %zu unknowns at order %zu: widen the band or "
+                      "lower --order-max", rows, pmax * m, pmax);
+        goto done;
+    }
+    A = ema_calloc(rows * cols, sizeof *A);
+    tau = ema_calloc(cols, sizeof *tau);
+    if (!A || !tau) {
+        st = ema_fail(err, EMA_ENOMEM, "LSCE: %zu x %zu least-squares matrix: out of memory",
+                      rows, cols);
+        goto done;
+    }
+    for (size_t v = 0; v < K; v++)
+        for (size_t t = pmax; t < L; t++) {
+            size_t row = v * (L - pmax) + (t - pmax);
+            for (size_t q = 0; q < m; q++) {
+                const double complex *yv = Y + v * Lm + q * L;
+                for (size_t j = 1; j <= pmax; j++)
+                    A[row + ((j - 1) * m + q) * rows] = yv[t - j];
+                A[row + (pmax * m + q) * rows] = yv[t];
+            }
+        }
+    lapack_int info = LAPACKE_zgeqrf(LAPACK_COL_MAJOR, (lapack_int)rows, (lapack_int)cols, A,
+                                     (lapack_int)rows, tau);
+    if (info != 0) {
+        st = ema_fail(err, EMA_EINTERNAL, "LSCE: QR failed (info %d)", (int)info);
+        goto done;
+    }
+    /* Numerical rank of the regressor: orders above it are not computed. */
+    double r00 = cabs(A[0]);
+    size_t rank = 0;
+    while (rank < pmax * m && cabs(A[rank + rank * rows]) > 1e-12 * r00)
+        rank++;
+
+    size_t Pmax = pmax * m, nv = K * m;
+    comp = ema_calloc(Pmax * Pmax, sizeof *comp);
+    z = ema_calloc(Pmax, sizeof *z);
+    lam = ema_calloc(Pmax, sizeof *lam);
+    vec = ema_calloc(Pmax * nv, sizeof *vec);
+    size_t vrows = 4 * Pmax + 16 < L ? 4 * Pmax + 16 : L;
+    va = ema_calloc(vrows * Pmax, sizeof *va);
+    vb = ema_calloc(vrows * nv, sizeof *vb);
+    double complex *C = ema_calloc(Pmax * m, sizeof *C);
+    /* The mode-vector fit reads y_v (reference q) at column v*m+q with stride L: Y's layout. */
+    if (!comp || !z || !lam || !vec || !va || !vb || !C) {
+        free(C);
+        st = ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
+        goto done;
+    }
+    if ((st = ema_diag_begin(&bld, "lsce", set, &cfg, k0, N, nv, err))) {
+        free(C);
+        goto done;
+    }
+    bld.d->order_max = 0;
+    for (size_t p = (size_t)cfg.order_min; p <= pmax; p += (size_t)cfg.order_step) {
+        size_t P = p * m;
+        if (P > rank)
+            break;
+        /* Coefficients: R[0:P, 0:P] C = (Q^H b)[0:P], b = the last m columns. */
+        for (size_t q = 0; q < m; q++)
+            for (size_t r = 0; r < P; r++)
+                C[r + q * P] = A[r + (pmax * m + q) * rows];
+        info = LAPACKE_ztrtrs(LAPACK_COL_MAJOR, 'U', 'N', 'N', (lapack_int)P, (lapack_int)m, A,
+                              (lapack_int)rows, C, (lapack_int)P);
+        if (info != 0)
+            break;
+        /* Block companion matrix: y_t^T = sum_j y_{t-j}^T C_j  ->  first block row C_j^T. */
+        memset(comp, 0, P * P * sizeof *comp);
+        for (size_t j = 0; j < p; j++)
+            for (size_t a = 0; a < m; a++)
+                for (size_t b = 0; b < m; b++)
+                    comp[a + (j * m + b) * P] = C[(j * m + a) + b * P];
+        for (size_t r = m; r < P; r++)
+            comp[r + (r - m) * P] = 1;
+        info = LAPACKE_zgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)P, comp, (lapack_int)P, z,
+                             NULL, 1, NULL, 1);
+        if (info != 0) {
+            if (info < 0) {
+                st = ema_fail(err, EMA_EINTERNAL, "LSCE: eigenvalues failed (info %d)", (int)info);
+                free(C);
+                goto done;
+            }
+            continue;
+        }
+        for (size_t r = 0; r < P; r++) {
+            double complex zr = z[r];
+            double ang = carg(zr);
+            if (ang < 0)
+                ang += TWO_PI;
+            lam[r] = log(cabs(zr)) / dt + I * (ang / dt + w_lo);
+        }
+        mode_vectors(z, P, Y, L, nv, va, vb, vec);
+        if ((st = ema_diag_push_order(&bld, set, &cfg, (int)p, lam, vec, P, err))) {
+            free(C);
+            goto done;
+        }
+    }
+    free(C);
+    if (bld.d->order_max == 0)
+        bld.d->order_max = cfg.order_min;
+    st = ema_diag_end(&bld, &cfg, out, err);
+
+done:
+    if (bld.d)
+        ema_stab_diagram_free(bld.d);
+    if (ir)
+        fftw_free(ir);
+    free(G), free(U), free(Y), free(A), free(tau), free(sv), free(superb);
+    free(comp), free(z), free(lam), free(vec), free(va), free(vb);
+    free(g.resp_of), free(g.ref_of);
+    return st;
+}

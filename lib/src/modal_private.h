@@ -1,0 +1,50 @@
+/* Private helpers shared by the modal identification modules (lsce, plscf, stab, lsfd, synth). */
+#ifndef EMA_MODAL_PRIVATE_H
+#define EMA_MODAL_PRIVATE_H
+
+#include <complex.h>
+#include <stddef.h>
+#include "ema/modal.h"
+
+/* Lines of set inside band_hz (NULL or {0,0}: all), 0 Hz excluded: first line k0, count n.
+ * Returns EMA_OK or EMA_EINVAL when fewer than min_lines fall inside. */
+ema_status ema_modal_band_lines(const ema_frf_set *set, const double *band_hz, size_t min_lines,
+                                size_t *k0, size_t *n, ema_error *err);
+
+/* Check the ranges of a configuration. */
+ema_status ema_modal_config_check(const ema_modal_config *cfg, ema_error *err);
+
+/* Growable diagram under construction. */
+typedef struct ema_diag_builder {
+    ema_stab_diagram *d;
+    size_t cap;
+} ema_diag_builder;
+
+/* Start an empty diagram (vec_len may be 0). */
+ema_status ema_diag_begin(ema_diag_builder *b, const char *method, const ema_frf_set *set,
+                          const ema_modal_config *cfg, size_t k0, size_t n, size_t vec_len,
+                          ema_error *err);
+
+/* Append the physical ones of the n data poles lam (rad/s) of one order, sorted by frequency,
+ * with their mode vectors (vec: n x vec_len, pole j at j * vec_len, or NULL). */
+ema_status ema_diag_push_order(ema_diag_builder *b, const ema_frf_set *set,
+                               const ema_modal_config *cfg, int order, const double complex *lam,
+                               const double complex *vec, size_t n, ema_error *err);
+
+/* Finish: classify, or EMA_ENODATA if no pole; frees the diagram on failure. */
+ema_status ema_diag_end(ema_diag_builder *b, const ema_modal_config *cfg,
+                        ema_stab_diagram **out, ema_error *err);
+
+/* Pole with the exponential-window damping removed (tau_s <= 0: unchanged). */
+static inline double complex ema_modal_unwindow(double complex lam, double tau_s)
+{
+    return tau_s > 0 ? lam + 1.0 / tau_s : lam;
+}
+
+/* Exponent q of the FRF quantity over receptance: H = (i w)^q H_rec. */
+static inline int ema_modal_q(ema_frf_type t)
+{
+    return t == EMA_FRF_ACCELERANCE ? 2 : t == EMA_FRF_MOBILITY ? 1 : 0;
+}
+
+#endif

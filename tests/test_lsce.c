@@ -1,0 +1,364 @@
+/* LSCE, stabilization, selection and LSFD on FRFs of analytic modal models (independent truth:
+ * the model's poles and shapes), the indicators in closed form, and the three known pitfalls:
+ * a zoom band's own time step, the wrapped impulse-response tail, high model orders. */
+#include <string.h>
+#include "modal_testmodel.h"
+#include "ema_test.h"
+#include "ema.h"
+
+typedef struct errs {
+    double freq, damp, mac, scale; /* worst relative frequency and damping error, worst MAC, */
+    size_t n_found;                /* worst |mass-normalisation factor - 1|; modes found */
+} errs;
+
+/* Identify with LSCE (or pLSCF) + automatic selection + LSFD; compare the modes of the model
+ * inside band (lo, hi) with the identified ones. */
+static errs identify(const ema_frf_set *s, const test_model *m, const ema_modal_config *cfg,
+                     int plscf, ema_mode_set **out)
+{
+    ema_stab_diagram *d = NULL;
+    ema_error err;
+    ema_status st = plscf ? ema_plscf_poles(s, cfg, &d, &err) : ema_lsce_poles(s, cfg, &d, &err);
+    if (st)
+        print_error("poles: %s\n", err.detail);
+    assert_int_equal(st, EMA_OK);
+    double complex *lam = NULL;
+    size_t n = 0;
+    st = ema_stab_select(d, NULL, &lam, &n, &err);
+    assert_int_equal(st, EMA_OK);
+    ema_lsfd_result *fit = NULL;
+    assert_int_equal(ema_lsfd_fit(s, cfg->band_hz, lam, n, 1, &fit, &err), EMA_OK);
+    ema_mode_set *ms = NULL;
+    assert_int_equal(ema_modal_modes(s, fit, plscf ? "plscf" : "lsce", &ms, &err), EMA_OK);
+    errs e = {0, 0, 1, 0, ms->n_modes};
+    for (size_t r = 0; r < m->n_modes; r++) {
+        if (m->f_hz[r] < d->band_hz[0] || m->f_hz[r] > d->band_hz[1])
+            continue;
+        size_t k = tm_nearest(ms, m->f_hz[r]);
+        double fe = fabs(ms->modes[k].frequency_hz - m->f_hz[r]) / m->f_hz[r];
+        double de = fabs(ms->modes[k].damping_ratio - m->zeta[r]) / m->zeta[r];
+        double mac = tm_mac(m, r, ms, k);
+        double num = 0, den = 0;
+        for (size_t j = 0; j < ms->n_dof; j++) {
+            double t = m->phi[r][ms->dof_node[j] - 1];
+            num += creal(ms->modes[k].shape[j]) * t;
+            den += t * t;
+        }
+        double sc = fabs(fabs(num / den) - 1);
+        print_message("# %7.3f Hz: f %.3f Hz (%.4f %%), zeta %.5f (%.2f %%), MAC %.6f, scale %.4f\n",
+                      m->f_hz[r], ms->modes[k].frequency_hz, 100 * fe, ms->modes[k].damping_ratio,
+                      100 * de, mac, sc);
+        if (fe > e.freq) e.freq = fe;
+        if (de > e.damp) e.damp = de;
+        if (mac < e.mac) e.mac = mac;
+        if (sc > e.scale) e.scale = sc;
+    }
+    free(lam);
+    ema_lsfd_result_free(fit);
+    ema_stab_diagram_free(d);
+    if (out)
+        *out = ms;
+    else
+        ema_mode_set_free(ms);
+    return e;
+}
+
+static size_t modes_in(const test_model *m, double lo, double hi)
+{
+    size_t n = 0;
+    for (size_t r = 0; r < m->n_modes; r++)
+        n += m->f_hz[r] >= lo && m->f_hz[r] <= hi;
+    return n;
+}
+
+static void snr40_full_band(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 11);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 20;
+    cfg.band_hz[1] = 330;
+    cfg.order_max = 40;
+    ema_mode_set *ms = NULL;
+    errs e = identify(s, &m, &cfg, 0, &ms);
+    assert_int_equal(e.n_found, m.n_modes); /* the pair 0.5 % apart resolved, nothing spurious */
+    assert_true(e.freq < 5e-4);
+    assert_true(e.damp < 0.02);
+    assert_true(e.mac > 0.999);
+    assert_true(e.scale < 0.02);
+    assert_string_equal(ms->scaling, "mass-normalised");
+    assert_string_equal(ms->frf_type, "accelerance");
+    for (size_t k = 0; k < ms->n_modes; k++)
+        assert_true(ms->modes[k].mpc > 0.99);
+    ema_mode_set_free(ms);
+    ema_frf_set_free(s);
+}
+
+static void snr30_and_20(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    const double snr[] = {30, 20};
+    /* 30 dB: every mode; 20 dB: the two separated middle modes (at 20 dB the pair 0.5 % apart is
+     * not resolved and the 281 Hz mode is lost). Tolerances: about twice the errors measured with these seeds. */
+    const double ftol[] = {3e-4, 1e-3}, dtol[] = {0.08, 0.12}, mtol[] = {0.995, 0.85};
+    for (int c = 0; c < 2; c++) {
+        ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, snr[c], 0, 23 + c);
+        ema_modal_config cfg = ema_modal_config_default();
+        cfg.band_hz[0] = 20;
+        cfg.band_hz[1] = 330;
+        cfg.order_max = 40;
+        print_message("# SNR %g dB\n", snr[c]);
+        test_model sep = m;
+        if (c == 1) { /* compare the separated modes only */
+            sep.n_modes = 0;
+            for (size_t r = 0; r < m.n_modes; r++)
+                if (r == 3 || r == 4) {
+                    sep.f_hz[sep.n_modes] = m.f_hz[r];
+                    sep.zeta[sep.n_modes] = m.zeta[r];
+                    memcpy(sep.phi[sep.n_modes], m.phi[r], sizeof m.phi[r]);
+                    sep.n_modes++;
+                }
+        }
+        errs e = identify(s, &sep, &cfg, 0, NULL);
+        assert_true(e.n_found >= sep.n_modes);
+        assert_true(e.freq < ftol[c]);
+        assert_true(e.damp < dtol[c]);
+        assert_true(e.mac > mtol[c]);
+        ema_frf_set_free(s);
+    }
+}
+
+/* A band starting far above 0 Hz: the band's own time step must be used (with the full axis's
+ * step, frequencies come out about 1 % high). */
+static void zoom_band_above_zero(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 31);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 130;
+    cfg.band_hz[1] = 320;
+    cfg.order_max = 30;
+    errs e = identify(s, &m, &cfg, 0, NULL);
+    assert_int_equal(e.n_found, modes_in(&m, 130, 320));
+    assert_true(e.freq < 5e-4);
+    assert_true(e.damp < 0.02);
+    assert_true(e.mac > 0.999);
+    ema_frf_set_free(s);
+}
+
+/* A mode 2 half-power bandwidths from the band edge: the early impulse response (the default)
+ * gives its damping within 2 %; the result with the whole, circularly wrapped response is
+ * printed for comparison. */
+static void wrapped_tail_left_out(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 37);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 40;
+    cfg.band_hz[1] = 160;
+    cfg.order_max = 30;
+    errs e = identify(s, &m, &cfg, 0, NULL);
+    assert_true(e.freq < 5e-4);
+    assert_true(e.damp < 0.02);
+    cfg.ir_fraction = 1.0;
+    print_message("# whole impulse response:\n");
+    errs w = identify(s, &m, &cfg, 0, NULL);
+    print_message("# damping error early part %.2f %%, whole %.2f %%\n", 100 * e.damp, 100 * w.damp);
+    ema_frf_set_free(s);
+}
+
+/* High model orders: the QR solution stays accurate where normal equations are hopeless. */
+static void high_order_accuracy(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 41);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 20;
+    cfg.band_hz[1] = 330;
+    cfg.order_min = 150;
+    cfg.order_max = 150;
+    ema_stab_diagram *d = NULL;
+    assert_int_equal(ema_lsce_poles(s, &cfg, &d, NULL), EMA_OK);
+    for (size_t r = 0; r < m.n_modes; r++) {
+        double complex lam;
+        assert_int_equal(ema_stab_pick(d, &m.f_hz[r], 1, &lam, NULL), EMA_OK);
+        double complex t = tm_pole(&m, r);
+        double fe = fabs(cabs(lam) - cabs(t)) / cabs(t);
+        double de = fabs(-creal(lam) / cabs(lam) - m.zeta[r]) / m.zeta[r];
+        print_message("# order 150, %.3f Hz: f err %.4f %%, zeta err %.2f %%\n", m.f_hz[r],
+                      100 * fe, 100 * de);
+        assert_true(fe < 5e-4);
+        assert_true(de < 0.02);
+    }
+    ema_stab_diagram_free(d);
+    ema_frf_set_free(s);
+}
+
+/* The exponential window adds 1/(tau w) of damping; identification removes it. */
+static void exp_window_removed(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 1.0, 43);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 20;
+    cfg.band_hz[1] = 330;
+    cfg.order_max = 40;
+    errs e = identify(s, &m, &cfg, 0, NULL);
+    assert_int_equal(e.n_found, m.n_modes);
+    assert_true(e.freq < 5e-4);
+    assert_true(e.damp < 0.02);
+    ema_frf_set_free(s);
+}
+
+/* One reference, receptance, no polyreference: the scalar common denominator. */
+static void single_reference_receptance(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    m.n_ref = 1;
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_RECEPTANCE, 40, 0, 47);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 20;
+    cfg.band_hz[1] = 330;
+    cfg.order_max = 40;
+    errs e = identify(s, &m, &cfg, 0, NULL);
+    assert_int_equal(e.n_found, m.n_modes);
+    assert_true(e.freq < 5e-4);
+    assert_true(e.damp < 0.15); /* one reference: the close pair is 8 % off in damping */
+    assert_true(e.mac > 0.98);
+    ema_frf_set_free(s);
+}
+
+static void indicators_closed_form(void **state)
+{
+    (void)state;
+    double complex rot = cexp(I * 0.7);
+    double complex a[3] = {1 * rot, -2 * rot, 0.5 * rot}, b[2] = {1, I};
+    double mpc, mpd;
+    ema_modal_mpc_mpd(a, 3, &mpc, &mpd);
+    assert_close(mpc, 1, 0, 1e-12);
+    assert_close(mpd, 0, 0, 1e-9);
+    ema_modal_mpc_mpd(b, 2, &mpc, &mpd);
+    assert_close(mpc, 0, 0, 1e-12);
+    assert_close(mpd, 45, 0, 1e-9);
+    double complex c[3] = {1, 2, 3}, e[3] = {3, 2, 1};
+    assert_close(ema_modal_mac(a, a, 3), 1, 0, 1e-12);
+    assert_close(ema_modal_mac(c, e, 3), 100.0 / 196.0, 1e-12, 0);
+}
+
+static void classification_rules(void **state)
+{
+    (void)state;
+    ema_stab_diagram d;
+    memset(&d, 0, sizeof d);
+    ema_pole p[6];
+    double complex v[6 * 2] = {1, 0, 1, 0, 0, 1, 1, 0.01, 1, 0.5, 1, 0};
+    struct { int o; double f, z; } in[6] = {{1, 100, 0.01}, {2, 100.5, 0.0102}, {2, 150, 0.02},
+                                            {3, 100.6, 0.02}, {3, 150.1, 0.0201}, {3, 180, 0.01}};
+    for (int i = 0; i < 6; i++) {
+        p[i].order = in[i].o;
+        p[i].frequency_hz = in[i].f;
+        p[i].damping_ratio = in[i].z;
+        p[i].lambda = -in[i].z * 2 * M_PI * in[i].f + I * 2 * M_PI * in[i].f;
+    }
+    d.poles = p;
+    d.n_poles = 6;
+    d.vectors = v;
+    d.vec_len = 2;
+    d.n_orders = 3;
+    d.order_max = 3;
+    ema_stab_classify(&d, NULL);
+    assert_int_equal(p[0].cls, EMA_POLE_NEW);
+    assert_int_equal(p[1].cls, EMA_POLE_STABLE);   /* 0.5 %, 2 %, same vector */
+    assert_int_equal(p[2].cls, EMA_POLE_NEW);      /* 50 % from 100 Hz */
+    assert_int_equal(p[3].cls, EMA_POLE_FREQ);     /* damping doubled */
+    assert_int_equal(p[4].cls, EMA_POLE_FREQ_DAMP); /* vector MAC 0.8 */
+    assert_int_equal(p[5].cls, EMA_POLE_NEW);
+    /* Manual selection prefers the highest class. */
+    double f = 100.55;
+    double complex lam;
+    assert_int_equal(ema_stab_pick(&d, &f, 1, &lam, NULL), EMA_OK);
+    assert_close(cimag(lam), 2 * M_PI * 100.5, 1e-12, 0);
+    f = 400;
+    assert_int_equal(ema_stab_pick(&d, &f, 1, &lam, NULL), EMA_ENODATA);
+}
+
+static void bad_settings(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 53);
+    ema_modal_config cfg = ema_modal_config_default();
+    ema_stab_diagram *d = NULL;
+    ema_error err;
+    cfg.band_hz[0] = 100;
+    cfg.band_hz[1] = 101;
+    assert_int_equal(ema_lsce_poles(s, &cfg, &d, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "band"));
+    cfg.band_hz[1] = 130;
+    cfg.order_max = 90;
+    assert_int_equal(ema_lsce_poles(s, &cfg, &d, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "order"));
+    cfg = ema_modal_config_default();
+    cfg.ir_fraction = 1.5;
+    assert_int_equal(ema_lsce_poles(s, &cfg, &d, &err), EMA_EINVAL);
+    assert_null(d);
+    double complex lam = -1 - 5 * I;
+    ema_lsfd_result *r = NULL;
+    assert_int_equal(ema_lsfd_fit(s, NULL, &lam, 1, 1, &r, &err), EMA_EINVAL);
+    ema_frf_set_free(s);
+}
+
+static void stab_csv(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 59);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 20;
+    cfg.band_hz[1] = 330;
+    cfg.order_max = 20;
+    ema_stab_diagram *d = NULL;
+    assert_int_equal(ema_lsce_poles(s, &cfg, &d, NULL), EMA_OK);
+    char dir[256], path[512], line[256];
+    assert_non_null(ema_test_tmpdir(dir, sizeof dir));
+    snprintf(path, sizeof path, "%s/stab.csv", dir);
+    assert_int_equal(ema_stab_write_csv(d, path, NULL), EMA_OK);
+    FILE *fp = fopen(path, "r");
+    assert_non_null(fp);
+    assert_non_null(fgets(line, sizeof line, fp));
+    assert_string_equal(line, "order,frequency_hz,damping_ratio,class,mac_prev\n");
+    size_t rows = 0;
+    while (fgets(line, sizeof line, fp))
+        rows++;
+    fclose(fp);
+    assert_int_equal(rows, d->n_poles);
+    remove(path);
+    remove(dir);
+    ema_stab_diagram_free(d);
+    ema_frf_set_free(s);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(indicators_closed_form),
+        cmocka_unit_test(classification_rules),
+        cmocka_unit_test(snr40_full_band),
+        cmocka_unit_test(snr30_and_20),
+        cmocka_unit_test(zoom_band_above_zero),
+        cmocka_unit_test(wrapped_tail_left_out),
+        cmocka_unit_test(high_order_accuracy),
+        cmocka_unit_test(exp_window_removed),
+        cmocka_unit_test(single_reference_receptance),
+        cmocka_unit_test(bad_settings),
+        cmocka_unit_test(stab_csv),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
