@@ -1,0 +1,186 @@
+/* Hit detection and block checks. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "ema/hits.h"
+#include "internal.h"
+
+const char *ema_hit_verdict_name(ema_hit_verdict v)
+{
+    switch (v) {
+    case EMA_HIT_OK: return "accepted";
+    case EMA_HIT_DOUBLE: return "double hit";
+    case EMA_HIT_OVERLOAD: return "overload";
+    case EMA_HIT_PULSE_TOO_LONG: return "pulse too long for the band";
+    case EMA_HIT_NOT_DECAYED: return "response not decayed";
+    case EMA_HIT_NO_ROOM: return "block does not fit";
+    }
+    return "unknown";
+}
+
+static void reject(ema_hit *h, ema_hit_verdict v, const char *fmt, ...) EMA_PRINTF(3, 4);
+
+static void reject(ema_hit *h, ema_hit_verdict v, const char *fmt, ...)
+{
+    if (h->verdict != EMA_HIT_OK)
+        return;
+    h->verdict = v;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(h->reason, sizeof h->reason, fmt, ap);
+    va_end(ap);
+}
+
+/* Extent of the pulse around frame `peak`: where |f| >= frac |f[peak]|. */
+static void pulse_extent(const double *f, size_t n, size_t peak, double frac, size_t *start,
+                         size_t *end)
+{
+    double lim = frac * fabs(f[peak]);
+    size_t a = peak, b = peak + 1;
+    while (a > 0 && fabs(f[a - 1]) >= lim)
+        a--;
+    while (b < n && fabs(f[b]) >= lim)
+        b++;
+    *start = a;
+    *end = b;
+}
+
+ema_status ema_hits_find(const double *force, size_t n, double fs_hz, const ema_processing *p,
+                         ema_hit *hits, size_t cap, size_t *n_found, ema_error *err)
+{
+    *n_found = 0;
+    if (!(fs_hz > 0) || n == 0)
+        return ema_fail(err, EMA_EINVAL, "empty force signal");
+    double fpeak = 0;
+    for (size_t k = 0; k < n; k++)
+        if (fabs(force[k]) > fpeak)
+            fpeak = fabs(force[k]);
+    if (!(fpeak > 0))
+        return ema_fail(err, EMA_ENODATA, "force channel is zero everywhere: no hit");
+    double thr = p->trigger_level * fpeak;
+    size_t pre = (size_t)llround(p->pretrigger_s * fs_hz);
+    size_t count = 0;
+    size_t k = 0;
+    size_t last_end = 0;
+    double last_width = 0;
+    int have_last = 0;
+    while (k < n) {
+        while (k < n && fabs(force[k]) < thr)
+            k++;
+        if (k >= n)
+            break;
+        size_t trig = k;
+        /* peak: largest |f| until the force falls back below the trigger level */
+        size_t peak = k;
+        while (k < n && fabs(force[k]) >= thr) {
+            if (fabs(force[k]) > fabs(force[peak]))
+                peak = k;
+            k++;
+        }
+        size_t ps, pe;
+        pulse_extent(force, n, peak, 0.02, &ps, &pe);
+        if (pe > k)
+            k = pe;
+        double width = (double)(pe - ps);
+        double group_gap = fmax(0.05 * fs_hz, 20.0 * (have_last ? last_width : width));
+        if (have_last && (double)(trig - last_end) < group_gap) {
+            /* a pulse shortly after the previous one: the previous hit is a double hit */
+            ema_hit *prev = count - 1 < cap ? &hits[count - 1] : NULL;
+            if (prev && prev->verdict == EMA_HIT_OK) {
+                prev->verdict = EMA_HIT_DOUBLE;
+                snprintf(prev->reason, sizeof prev->reason,
+                         "double hit: second pulse %.1f ms after the first, %.0f %% of its peak",
+                         1e3 * (double)(peak - prev->peak) / fs_hz,
+                         100.0 * fabs(force[peak]) / fabs(prev->peak_n));
+            }
+            last_end = pe;
+            continue;
+        }
+        if (count < cap) {
+            ema_hit *h = &hits[count];
+            memset(h, 0, sizeof *h);
+            h->trigger = trig;
+            h->peak = peak;
+            h->pulse_start = ps;
+            h->pulse_end = pe;
+            h->peak_n = force[peak];
+            h->block_start = trig > pre ? trig - pre : 0;
+            h->verdict = EMA_HIT_OK;
+        }
+        count++;
+        last_end = pe;
+        last_width = width;
+        have_last = 1;
+    }
+    *n_found = count;
+    if (count == 0)
+        return ema_fail(err, EMA_ENODATA, "no hit found");
+    return EMA_OK;
+}
+
+size_t ema_hits_max_block(const ema_hit *hits, size_t n_hits, size_t n_frames)
+{
+    size_t best = (size_t)-1;
+    for (size_t i = 0; i < n_hits; i++) {
+        size_t stop = i + 1 < n_hits ? hits[i + 1].block_start : n_frames;
+        size_t len = stop > hits[i].block_start ? stop - hits[i].block_start : 0;
+        if (len < best)
+            best = len;
+    }
+    return n_hits ? best : 0;
+}
+
+void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chans, size_t n_ch,
+                         size_t force_ch, size_t n, int bits, double fs_hz,
+                         const ema_processing *p)
+{
+    h->block_len = block_len;
+    if (h->block_start + block_len > n) {
+        reject(h, EMA_HIT_NO_ROOM,
+               "block of %.3f s from %.3f s runs past the end of the recording (%.3f s)",
+               (double)block_len / fs_hz, (double)h->block_start / fs_hz, (double)n / fs_hz);
+        return;
+    }
+    const double *f = chans[force_ch] + h->block_start;
+    size_t pe = h->pulse_end - h->block_start;
+    double lim = p->double_hit_level * fabs(h->peak_n);
+    /* after the pulse has ended, wait until the force has stayed low for a pulse length */
+    for (size_t k = pe; k < block_len; k++)
+        if (fabs(f[k]) > lim) {
+            reject(h, EMA_HIT_DOUBLE,
+                   "double hit: second pulse %.1f ms after the first, %.0f %% of its peak",
+                   1e3 * (double)(k + h->block_start - h->peak) / fs_hz,
+                   100.0 * fabs(f[k]) / fabs(h->peak_n));
+            break;
+        }
+    double full = bits > 0 ? 1.0 - 2.0 * ldexp(1.0, -(bits - 1)) : INFINITY;
+    for (size_t c = 0; c < n_ch; c++) {
+        const double *x = chans[c] + h->block_start;
+        double xmax = 0;
+        for (size_t k = 0; k < block_len; k++)
+            if (fabs(x[k]) > xmax)
+                xmax = fabs(x[k]);
+        if (!(xmax > 0))
+            continue;
+        if (xmax >= full) {
+            reject(h, EMA_HIT_OVERLOAD, "overload: channel %zu reaches full scale at %.4f s",
+                   c + 1, (double)(h->block_start) / fs_hz);
+            return;
+        }
+        /* flat top: 3 or more equal samples at the extreme */
+        size_t run = 1;
+        for (size_t k = 1; k < block_len; k++) {
+            if (x[k] == x[k - 1] && fabs(x[k]) >= 0.999 * xmax) {
+                if (++run >= 3) {
+                    reject(h, EMA_HIT_OVERLOAD,
+                           "overload: channel %zu clipped (flat at %.6g) at %.4f s", c + 1, x[k],
+                           (double)(h->block_start + k) / fs_hz);
+                    return;
+                }
+            } else {
+                run = 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,184 @@
+/* Reading recordings with libsndfile, file or memory image. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sndfile.h>
+
+#include "ema/recording.h"
+#include "internal.h"
+
+void ema_recording_free(ema_recording *r)
+{
+    if (!r)
+        return;
+    free(r->data);
+    free(r);
+}
+
+static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, size_t max_frames,
+                           ema_recording **out, ema_error *err)
+{
+    if (info->channels < 1 || info->channels > 1024)
+        return ema_fail(err, EMA_EFORMAT, "%s: %d channels: expected 1 to 1024", name,
+                        info->channels);
+    if (!(info->samplerate > 0))
+        return ema_fail(err, EMA_EFORMAT, "%s: sample rate %d: expected > 0", name,
+                        info->samplerate);
+    if (max_frames == 0)
+        max_frames = (size_t)1 << 28;
+    size_t nch = (size_t)info->channels;
+    size_t cap = 65536, n = 0;
+    double *inter = malloc(cap * nch * sizeof *inter);
+    if (!inter)
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+    for (;;) {
+        if (n == cap) {
+            if (cap >= max_frames) {
+                free(inter);
+                return ema_fail(err, EMA_ENOMEM, "%s: more than %zu frames: too long", name,
+                                max_frames);
+            }
+            size_t ncap = cap * 2 > max_frames ? max_frames : cap * 2;
+            double *t = realloc(inter, ncap * nch * sizeof *inter);
+            if (!t) {
+                free(inter);
+                return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+            }
+            inter = t;
+            cap = ncap;
+        }
+        sf_count_t got = sf_readf_double(sf, inter + n * nch, (sf_count_t)(cap - n));
+        if (got <= 0)
+            break;
+        n += (size_t)got;
+    }
+    if (sf_error(sf) != SF_ERR_NO_ERROR) {
+        free(inter);
+        return ema_fail(err, EMA_EFORMAT, "%s: read error: %s", name, sf_strerror(sf));
+    }
+    if (n == 0) {
+        free(inter);
+        return ema_fail(err, EMA_EFORMAT, "%s: no samples (empty or header-only file)", name);
+    }
+    ema_recording *r = ema_calloc(1, sizeof *r);
+    double *data = ema_calloc(n * nch, sizeof *data);
+    if (!r || !data) {
+        free(r);
+        free(data);
+        free(inter);
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+    }
+    for (size_t k = 0; k < n; k++)
+        for (size_t c = 0; c < nch; c++) {
+            double v = inter[k * nch + c];
+            if (!isfinite(v)) {
+                free(r);
+                free(data);
+                free(inter);
+                return ema_fail(err, EMA_EFORMAT, "%s: channel %zu, frame %zu: %s sample", name,
+                                c + 1, k, isnan(v) ? "NaN" : "infinite");
+            }
+            data[k + c * n] = v;
+        }
+    free(inter);
+    int sub = info->format & SF_FORMAT_SUBMASK;
+    r->is_float = sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;
+    switch (sub) {
+    case SF_FORMAT_PCM_S8:
+    case SF_FORMAT_PCM_U8: r->bits = 8; break;
+    case SF_FORMAT_PCM_16: r->bits = 16; break;
+    case SF_FORMAT_PCM_24: r->bits = 24; break;
+    case SF_FORMAT_PCM_32: r->bits = 32; break;
+    default: r->bits = 0;
+    }
+    r->n_frames = n;
+    r->n_channels = info->channels;
+    r->fs_hz = info->samplerate;
+    r->data = data;
+    *out = r;
+    return EMA_OK;
+}
+
+ema_status ema_recording_read(const char *path, size_t max_frames, ema_recording **out,
+                              ema_error *err)
+{
+    *out = NULL;
+    SF_INFO info;
+    memset(&info, 0, sizeof info);
+    SNDFILE *sf = sf_open(path, SFM_READ, &info);
+    if (!sf) {
+        FILE *fp = fopen(path, "rb");
+        if (!fp)
+            return ema_fail(err, EMA_EIO, "%s: cannot open", path);
+        fclose(fp);
+        return ema_fail(err, EMA_EFORMAT, "%s: not a readable sound file: %s", path,
+                        sf_strerror(NULL));
+    }
+    /* Float files are read as stored; integer files normalised to [-1, 1). */
+    sf_command(sf, SFC_SET_NORM_DOUBLE, NULL, SF_TRUE);
+    ema_status st = read_all(sf, &info, path, max_frames, out, err);
+    sf_close(sf);
+    return st;
+}
+
+typedef struct {
+    const unsigned char *buf;
+    sf_count_t len, pos;
+} memfile;
+
+static sf_count_t mem_len(void *u)
+{
+    return ((memfile *)u)->len;
+}
+
+static sf_count_t mem_seek(sf_count_t off, int whence, void *u)
+{
+    memfile *m = u;
+    sf_count_t p = whence == SEEK_SET ? off : whence == SEEK_CUR ? m->pos + off : m->len + off;
+    if (p < 0 || p > m->len)
+        return -1;
+    m->pos = p;
+    return p;
+}
+
+static sf_count_t mem_read(void *ptr, sf_count_t count, void *u)
+{
+    memfile *m = u;
+    if (count < 0)
+        return 0;
+    sf_count_t left = m->len - m->pos;
+    if (count > left)
+        count = left;
+    if (count > 0)
+        memcpy(ptr, m->buf + m->pos, (size_t)count);
+    m->pos += count;
+    return count;
+}
+
+static sf_count_t mem_write(const void *ptr, sf_count_t count, void *u)
+{
+    return 0;
+}
+
+static sf_count_t mem_tell(void *u)
+{
+    return ((memfile *)u)->pos;
+}
+
+ema_status ema_recording_read_memory(const void *buf, size_t len, const char *name,
+                                     size_t max_frames, ema_recording **out, ema_error *err)
+{
+    *out = NULL;
+    memfile m = {buf, (sf_count_t)len, 0};
+    SF_VIRTUAL_IO vio = {mem_len, mem_seek, mem_read, mem_write, mem_tell};
+    SF_INFO info;
+    memset(&info, 0, sizeof info);
+    SNDFILE *sf = sf_open_virtual(&vio, SFM_READ, &info, &m);
+    if (!sf)
+        return ema_fail(err, EMA_EFORMAT, "%s: not a readable sound file: %s", name,
+                        sf_strerror(NULL));
+    sf_command(sf, SFC_SET_NORM_DOUBLE, NULL, SF_TRUE);
+    ema_status st = read_all(sf, &info, name, max_frames, out, err);
+    sf_close(sf);
+    return st;
+}
