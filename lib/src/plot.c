@@ -463,9 +463,15 @@ ema_status ema_plot_heatmap(const char *path, const char *title, const double *v
             maxlab = strlen(row_labels[i]);
     if (maxlab > 24)
         maxlab = 24;
+    size_t maxcol = 3;
+    for (size_t j = 0; col_labels && j < n_cols; j++)
+        if (col_labels[j] && strlen(col_labels[j]) > maxcol)
+            maxcol = strlen(col_labels[j]);
+    if (maxcol > 24)
+        maxcol = 24;
     if (width_px <= 0 && height_px <= 0) {
         size_t cell = n_rows > n_cols ? n_rows : n_cols;
-        cell = cell <= 10 ? 56 : cell <= 20 ? 44 : cell <= 40 ? 28 : 14;
+        cell = cell <= 10 ? 56 : cell <= 24 ? 44 : cell <= 40 ? 30 : 14;
         size_t w = 200 + 9 * maxlab + cell * n_cols, h = 150 + cell * n_rows;
         width_px = (int)(w < 500 ? 500 : w > 2400 ? 2400 : w);
         height_px = (int)(h < 400 ? 400 : h > 2400 ? 2400 : h);
@@ -500,14 +506,18 @@ ema_status ema_plot_heatmap(const char *path, const char *title, const double *v
     plgspa(&xmin_mm, &xmax_mm, &ymin_mm, &ymax_mm);
     plgchr(&def_ht, &ht);
     double cw = ht / (xmax_mm - xmin_mm), chh = ht / (ymax_mm - ymin_mm);
-    double vx0 = (4.0 + 0.62 * (double)maxlab) * cw, vx1 = 1.0 - 9.0 * cw;
-    double vy0 = 5.0 * chh, vy1 = 1.0 - (title && title[0] ? 3.0 : 1.0) * chh;
+    double vx0 = (4.0 + 0.75 * (double)maxlab) * cw, vx1 = 1.0 - 9.0 * cw;
+    /* Column labels turn vertical when they do not fit across a column. */
+    double col_w_mm = (vx1 - vx0) * (xmax_mm - xmin_mm) / (double)n_cols;
+    int vertical = col_w_mm < 0.75 * (double)(maxcol + 1) * ht;
+    double bottom = vertical ? 3.5 + 0.75 * (double)maxcol : 5.0;
+    double vy0 = bottom * chh, vy1 = 1.0 - (title && title[0] ? 3.0 : 1.0) * chh;
     double nr = (double)n_rows, nc = (double)n_cols;
     plvpor(vx0, vx1, vy0, vy1);
     plwind(0, nc, 0, nr);
     double cell_mm = fmin((vx1 - vx0) * (xmax_mm - xmin_mm) / nc,
                           (vy1 - vy0) * (ymax_mm - ymin_mm) / nr);
-    double txt = fmin(1.0, cell_mm / (3.2 * ht));
+    double txt = fmin(1.0, cell_mm / (4.0 * ht));
     for (size_t j = 0; j < n_cols; j++)
         for (size_t i = 0; i < n_rows; i++) {
             double v = values[i + j * n_rows];
@@ -519,7 +529,7 @@ ema_status ema_plot_heatmap(const char *path, const char *title, const double *v
                 plcol1(t < 0 ? 0 : t > 1 ? 1 : t);
             }
             fill_rect((double)j, y0, (double)j + 1, y1);
-            if (annotate && isfinite(v) && txt > 0.25) {
+            if (annotate && isfinite(v) && txt > 0.3) {
                 char buf[32];
                 snprintf(buf, sizeof buf, "%.2f", v);
                 double t = (v - vmin) / (vmax - vmin);
@@ -540,7 +550,10 @@ ema_status ema_plot_heatmap(const char *path, const char *title, const double *v
             snprintf(buf, sizeof buf, "%zu", j + 1);
             s = buf;
         }
-        plmtex("b", 1.5, ((double)j + 0.5) / nc, 0.5, s);
+        if (vertical)
+            plmtex("bv", 0.8, ((double)j + 0.5) / nc, 1.0, s);
+        else
+            plmtex("b", 1.5, ((double)j + 0.5) / nc, 0.5, s);
     }
     for (size_t i = 0; i < n_rows; i++) {
         char buf[32];
@@ -553,9 +566,9 @@ ema_status ema_plot_heatmap(const char *path, const char *title, const double *v
     }
     plschr(0, 1.05);
     if (xlabel)
-        plmtex("b", 3.4, 0.5, 0.5, xlabel);
+        plmtex("b", bottom - 1.6, 0.5, 0.5, xlabel);
     if (ylabel)
-        plmtex("l", 1.6 + 0.62 * (double)maxlab * (1.0 / lab > 1 ? lab : 1), 0.5, 0.5, ylabel);
+        plmtex("l", 1.6 + 0.75 * (double)maxlab * lab, 0.5, 0.5, ylabel);
     if (title && title[0])
         plmtex("t", 1.2, 0.5, 0.5, title);
     plschr(0, 1.0);
