@@ -224,9 +224,12 @@ static ema_status list_contributions(const ema_simulate_pulse *pulses, size_t n_
     return EMA_OK;
 }
 
-ema_status ema_simulate_accel(const ema_simulate_model *m, size_t exc_dof, const size_t *resp_dof,
-                              size_t n_resp, const ema_simulate_pulse *pulses, size_t n_pulses,
-                              double fs_hz, size_t n, double *out, ema_error *err)
+/* The accelerations; force (n samples, or NULL: the pulse train's samples) is what the direct
+ * term phi_j phi_i f(t) uses, so that an anti-aliased force can stand in for it. */
+static ema_status accel_core(const ema_simulate_model *m, size_t exc_dof, const size_t *resp_dof,
+                             size_t n_resp, const ema_simulate_pulse *pulses, size_t n_pulses,
+                             double fs_hz, size_t n, const double *force, double *out,
+                             ema_error *err)
 {
     if (exc_dof >= m->n_dof)
         return ema_fail(err, EMA_EINVAL, "excitation DOF %zu: expected < %zu", exc_dof, m->n_dof);
@@ -260,7 +263,10 @@ ema_status ema_simulate_accel(const ema_simulate_model *m, size_t exc_dof, const
     }
     for (size_t p = 0; p < n_pulses; p++)
         pulse_expand(&pulses[p], &pt[p]);
-    ema_simulate_force(pulses, n_pulses, 0, fs_hz, n, f);
+    if (force)
+        memcpy(f, force, n * sizeof *f);
+    else
+        ema_simulate_force(pulses, n_pulses, 0, fs_hz, n, f);
     double dt = 1 / fs_hz;
     double *feed = w; /* reuse as the direct (feedthrough) coefficient accumulator first */
     for (size_t c = 0; c < n_resp; c++) {
@@ -308,6 +314,13 @@ ema_status ema_simulate_accel(const ema_simulate_model *m, size_t exc_dof, const
     }
     free(con), free(pt), free(f), free(y), free(w);
     return EMA_OK;
+}
+
+ema_status ema_simulate_accel(const ema_simulate_model *m, size_t exc_dof, const size_t *resp_dof,
+                              size_t n_resp, const ema_simulate_pulse *pulses, size_t n_pulses,
+                              double fs_hz, size_t n, double *out, ema_error *err)
+{
+    return accel_core(m, exc_dof, resp_dof, n_resp, pulses, n_pulses, fs_hz, n, NULL, out, err);
 }
 
 /* ---- virtual hammer test ---- */
@@ -563,13 +576,34 @@ static size_t make_pulses(const ema_simulate_config *c, rng_t *g, int double_hit
 }
 
 /* Simulate the decimated channels (force, responses) of a pulse train into out (n_chan x n_out). */
+/* The force at the simulation rate fs_os, itself anti-aliased: the pulses are evaluated Q = 16
+ * times finer around their contact and low-passed with the Q-fold decimation filter h2 (half
+ * length D2), so that the pulse's slowly decaying spectrum does not fold back at fs_os. */
+static void force_bandlimited(const ema_simulate_pulse *p, size_t n_p, double fs_os,
+                              const double *h2, size_t D2, int Q, double *x, size_t n_os)
+{
+    memset(x, 0, n_os * sizeof *x);
+    double fine = fs_os * Q;
+    for (size_t q = 0; q < n_p; q++) {
+        double lo = (p[q].start_s - (double)D2 / fine) * fs_os;
+        double hi = (p[q].start_s + p[q].duration_s + (double)D2 / fine) * fs_os;
+        size_t k0 = lo > 0 ? (size_t)floor(lo) : 0;
+        for (size_t k = k0; k < n_os && (double)k <= hi + 1; k++) {
+            double acc = 0;
+            for (size_t i = 0; i <= 2 * D2; i++)
+                acc += h2[i] * pulse_value(&p[q], ((double)k * Q + (double)D2 - (double)i) / fine);
+            x[k] += acc;
+        }
+    }
+}
+
 static ema_status acquire(const ema_simulate_model *m, size_t exc, const size_t *resp,
                           size_t n_resp, const ema_simulate_pulse *p, size_t n_p, double fs_os,
-                          int M, const double *h, size_t D, double *x, size_t n_os, double *out,
-                          size_t n_out, ema_error *err)
+                          int M, const double *h, size_t D, const double *h2, size_t D2,
+                          double *x, size_t n_os, double *out, size_t n_out, ema_error *err)
 {
-    ema_simulate_force(p, n_p, 0, fs_os, n_os, x);
-    ema_status st = ema_simulate_accel(m, exc, resp, n_resp, p, n_p, fs_os, n_os, x + n_os, err);
+    force_bandlimited(p, n_p, fs_os, h2, D2, 16, x, n_os);
+    ema_status st = accel_core(m, exc, resp, n_resp, p, n_p, fs_os, n_os, x, x + n_os, err);
     if (st)
         return st;
     for (size_t c = 0; c <= n_resp; c++)
@@ -639,6 +673,8 @@ ema_status ema_simulate_run(const ema_simulate_model *m, const ema_simulate_layo
     size_t n_out = (size_t)llround((double)cfg->hits * cfg->hit_period_s * cfg->fs_hz);
     size_t D = 0;
     double *h = fir_design(M, &D);
+    size_t D2 = 0;
+    double *h2 = fir_design(16, &D2);
     size_t n_os = (n_out - 1) * (size_t)M + D + 1;
     double *x = ema_calloc(n_os, n_chan * sizeof(double));
     double *extra = ema_calloc(n_out, n_chan * sizeof(double));
@@ -653,9 +689,9 @@ ema_status ema_simulate_run(const ema_simulate_model *m, const ema_simulate_layo
         c->pulse_first = ema_calloc(n_rec + 1, sizeof(size_t));
         c->pulses = ema_calloc(n_rec * max_p, sizeof(ema_simulate_pulse));
     }
-    if (!c || !h || !x || !extra || !c->data || !c->scale || !c->noise_rms || !c->resp_node ||
+    if (!c || !h || !h2 || !x || !extra || !c->data || !c->scale || !c->noise_rms || !c->resp_node ||
         !c->exc_node || !c->points || !c->pulse_first || !c->pulses) {
-        free(resp), free(h), free(x), free(extra);
+        free(resp), free(h), free(h2), free(x), free(extra);
         ema_simulate_campaign_free(c);
         return ema_fail(err, EMA_ENOMEM, "simulation of %zu recordings x %zu channels x %zu "
                         "samples: out of memory", n_rec, n_chan, n_out);
@@ -696,17 +732,17 @@ ema_status ema_simulate_run(const ema_simulate_model *m, const ema_simulate_layo
             for (size_t q = 0; q < n_p; q++)
                 if (q < a || q >= b)
                     rest[n_rest++] = p[q];
-            st = acquire(m, exc, resp, n_resp, rest, n_rest, fs_os, M, h, D, x, n_os, d, n_out,
+            st = acquire(m, exc, resp, n_resp, rest, n_rest, fs_os, M, h, D, h2, D2, x, n_os, d, n_out,
                          err);
             if (!st)
-                st = acquire(m, exc, resp, n_resp, p + a, b - a, fs_os, M, h, D, x, n_os, extra,
+                st = acquire(m, exc, resp, n_resp, p + a, b - a, fs_os, M, h, D, h2, D2, x, n_os, extra,
                              n_out, err);
             for (size_t k = 0; k < n_out * n_chan; k++)
                 d[k] += extra[k];
             ov_first = c->pulse_first[r] + a;
             ov_count = b - a;
         } else {
-            st = acquire(m, exc, resp, n_resp, p, n_p, fs_os, M, h, D, x, n_os, d, n_out, err);
+            st = acquire(m, exc, resp, n_resp, p, n_p, fs_os, M, h, D, h2, D2, x, n_os, d, n_out, err);
         }
         if (st)
             break;
@@ -761,7 +797,7 @@ ema_status ema_simulate_run(const ema_simulate_model *m, const ema_simulate_layo
                 c->pulses[ov_first + q].peak_n *= gain;
         }
     }
-    free(resp), free(h), free(x), free(extra);
+    free(resp), free(h), free(h2), free(x), free(extra);
     if (st) {
         ema_simulate_campaign_free(c);
         return st;
