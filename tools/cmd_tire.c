@@ -9,9 +9,6 @@
 #include "cli.h"
 #include "ema/uff.h"
 
-/* The UFF writer lives in the uff module; referenced weakly so that this command builds while
- * that module is incomplete, and reports the writer as unavailable instead. */
-#pragma weak ema_uff_write_frf_set
 
 static void usage_main(FILE *out)
 {
@@ -287,10 +284,6 @@ static int cmd_frf_tire(int argc, char **argv)
     double nf = floor((hi - lo) / df + 1e-9) + 1.0;
     if (nf > 1e7)
         return cli_usage(cmd, "--band / --df: %.0f lines, expected at most 10^7", nf);
-    if (!ema_uff_write_frf_set) {
-        cli_error(cmd, "%s: the UFF writer is not available in this build", output);
-        return EXIT_RUNTIME;
-    }
     ema_tire_params p;
     if ((rc = load_params(cmd, params, &p)))
         return rc;
