@@ -1,0 +1,427 @@
+/* Universal File Format writer: datasets 58 and 58b from records or FRF sets, datasets 55 from
+ * mode sets. Fields have exactly the widths the format defines, so that fixed-column readers
+ * read them; the values ema needs at full precision go into ID lines as well (docs/uff.md). */
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ema/io.h"
+#include "ema/uff.h"
+#include "internal.h"
+
+/* Copy at most width bytes of s, control bytes as blanks; "NONE" when empty. */
+static void clean(char *dst, size_t width, const char *s)
+{
+    size_t k = 0;
+    if (s)
+        for (; s[k] && k < width; k++) {
+            unsigned char ch = (unsigned char)s[k];
+            dst[k] = (ch < 0x20 || ch == 0x7f) ? ' ' : (char)ch;
+        }
+    while (k && dst[k - 1] == ' ')
+        k--;
+    dst[k] = '\0';
+    if (k == 0)
+        ema_strlcpy(dst, "NONE", width + 1);
+}
+
+static int fits(long long v, long long lo, long long hi)
+{
+    return v >= lo && v <= hi;
+}
+
+static ema_status check_58(const ema_uff_58 *r, size_t idx, ema_error *err)
+{
+    const char *what = "record";
+    if (r->ordinate_type != 2 && r->ordinate_type != 4 && r->ordinate_type != 5 &&
+        r->ordinate_type != 6)
+        return ema_fail(err, EMA_EINVAL, "%s %zu: ordinate type %d: expected 2, 4, 5 or 6", what,
+                        idx + 1, r->ordinate_type);
+    if (r->n < 1 || r->n > 999999999 || !r->y || (!r->even && !r->x))
+        return ema_fail(err, EMA_EINVAL, "%s %zu: %zu values (or no data): expected 1 to "
+                        "999999999", what, idx + 1, r->n);
+    if (!fits(r->function_type, -9999, 99999) || !fits(r->version, -9999, 99999) ||
+        !fits(r->function_id, -999999999, 2147483647) ||
+        !fits(r->load_case, -999999999, 2147483647) ||
+        !fits(r->resp_node, -999999999, 2147483647) ||
+        !fits(r->ref_node, -999999999, 2147483647) || !fits(r->resp_dir, -999, 9999) ||
+        !fits(r->ref_dir, -999, 9999))
+        return ema_fail(err, EMA_EINVAL, "%s %zu: a record 6 field does not fit its width", what,
+                        idx + 1);
+    for (int a = 0; a < 4; a++)
+        if (!fits(r->axis[a].data_type, -999999999, 2147483647) ||
+            !fits(r->axis[a].length_exp, -9999, 99999) ||
+            !fits(r->axis[a].force_exp, -9999, 99999) || !fits(r->axis[a].temp_exp, -9999, 99999))
+            return ema_fail(err, EMA_EINVAL, "%s %zu: a record %d field does not fit its width",
+                            what, idx + 1, 8 + a);
+    if (!isfinite(r->x0) || !isfinite(r->dx) || !isfinite(r->z))
+        return ema_fail(err, EMA_EINVAL, "%s %zu: abscissa start, increment or z value is NaN or "
+                        "Inf", what, idx + 1);
+    int cplx = r->ordinate_type >= 5, single = r->ordinate_type == 2 || r->ordinate_type == 5;
+    size_t ny = r->n * (cplx ? 2u : 1u);
+    for (size_t i = 0; i < ny; i++)
+        if (!isfinite(r->y[i]) || (single && fabs(r->y[i]) > FLT_MAX))
+            return ema_fail(err, EMA_EINVAL, "%s %zu: value %zu is %g: expected a finite number%s",
+                            what, idx + 1, i / (cplx ? 2 : 1) + 1, r->y[i],
+                            single ? " within single precision" : "");
+    if (!r->even)
+        for (size_t i = 0; i < r->n; i++)
+            if (!isfinite(r->x[i]) || (single && fabs(r->x[i]) > FLT_MAX))
+                return ema_fail(err, EMA_EINVAL, "%s %zu: abscissa value %zu is %g: expected a "
+                                "finite number", what, idx + 1, i + 1, r->x[i]);
+    return EMA_OK;
+}
+
+static void put_le(FILE *fp, const double *v, size_t n, int single)
+{
+    unsigned char buf[4096];
+    size_t k = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (single) {
+            float f = (float)v[i];
+            uint32_t u;
+            memcpy(&u, &f, sizeof u);
+            for (int b = 0; b < 4; b++)
+                buf[k++] = (unsigned char)(u >> (8 * b));
+        } else {
+            uint64_t u;
+            memcpy(&u, &v[i], sizeof u);
+            for (int b = 0; b < 8; b++)
+                buf[k++] = (unsigned char)(u >> (8 * b));
+        }
+        if (k + 8 > sizeof buf) {
+            fwrite(buf, 1, k, fp);
+            k = 0;
+        }
+    }
+    if (k)
+        fwrite(buf, 1, k, fp);
+}
+
+/* One dataset 58 / 58b (already checked). */
+static void put_58(FILE *fp, const ema_uff_58 *r)
+{
+    int cplx = r->ordinate_type >= 5, single = r->ordinate_type == 2 || r->ordinate_type == 5;
+    size_t per = (cplx ? 2u : 1u) + (r->even ? 0u : 1u);
+    size_t total = r->n * per;
+    char s[96], s2[96];
+    fprintf(fp, "%6d\n", -1);
+    if (r->binary)
+        fprintf(fp, "%6d%c%6d%6d%12d%12zu%6d%6d%12d%12d\n", 58, 'b', 1, 2, 11,
+                total * (single ? 4u : 8u), 0, 0, 0, 0);
+    else
+        fprintf(fp, "%6d\n", 58);
+    for (int k = 0; k < 5; k++) {
+        clean(s, 80, r->id[k]);
+        fprintf(fp, "%s\n", s);
+    }
+    clean(s, 10, r->resp_entity);
+    clean(s2, 10, r->ref_entity);
+    fprintf(fp, "%5d%10d%5d%10d %-10s%10d%4d %-10s%10d%4d\n", r->function_type, r->function_id,
+            r->version, r->load_case, s, r->resp_node, r->resp_dir, s2, r->ref_node, r->ref_dir);
+    fprintf(fp, "%10d%10zu%10d%13.5E%13.5E%13.5E\n", r->ordinate_type, r->n, r->even ? 1 : 0,
+            r->even ? r->x0 : 0.0, r->even ? r->dx : 0.0, r->z);
+    for (int a = 0; a < 4; a++) {
+        clean(s, 20, r->axis[a].label);
+        clean(s2, 20, r->axis[a].units);
+        fprintf(fp, "%10d%5d%5d%5d %-20s %-20s\n", r->axis[a].data_type, r->axis[a].length_exp,
+                r->axis[a].force_exp, r->axis[a].temp_exp, s, s2);
+    }
+    /* interleave abscissa and ordinate as the data record holds them */
+    if (r->binary) {
+        if (r->even) {
+            put_le(fp, r->y, total, single);
+        } else {
+            for (size_t i = 0; i < r->n; i++) {
+                double v[3] = {r->x[i], r->y[i * (per - 1)], cplx ? r->y[2 * i + 1] : 0.0};
+                put_le(fp, v, per, single);
+            }
+        }
+    } else if (single) {
+        size_t col = 0;
+        for (size_t i = 0; i < r->n; i++)
+            for (size_t j = 0; j < per; j++) {
+                double v = r->even ? r->y[i * per + j]
+                           : j == 0 ? r->x[i] : r->y[i * (per - 1) + j - 1];
+                fprintf(fp, "%13.5E", v);
+                if (++col == 6)
+                    fputc('\n', fp), col = 0;
+            }
+        if (col)
+            fputc('\n', fp);
+    } else if (r->even) {
+        for (size_t i = 0; i < total; i++) {
+            fprintf(fp, "%20.12E", r->y[i]);
+            if (i % 4 == 3 || i + 1 == total)
+                fputc('\n', fp);
+        }
+    } else if (!cplx) {
+        for (size_t i = 0; i < r->n; i++) {
+            fprintf(fp, "%13.5E%20.12E", r->x[i], r->y[i]);
+            if (i % 2 == 1 || i + 1 == r->n)
+                fputc('\n', fp);
+        }
+    } else {
+        for (size_t i = 0; i < r->n; i++)
+            fprintf(fp, "%13.5E%20.12E%20.12E\n", r->x[i], r->y[2 * i], r->y[2 * i + 1]);
+    }
+    fprintf(fp, "%6d\n", -1);
+}
+
+ema_status ema_uff_write_58(const char *path, const ema_uff_58 *rec, size_t n, ema_error *err)
+{
+    if (!rec || n == 0)
+        return ema_fail(err, EMA_EINVAL, "%s: no dataset to write", path ? path : "");
+    for (size_t i = 0; i < n; i++) {
+        ema_status st = check_58(&rec[i], i, err);
+        if (st) {
+            ema_error_prefix(err, "%s", path ? path : "");
+            return st;
+        }
+    }
+    ema_outfile of;
+    ema_status st = ema_outfile_open(&of, path, err);
+    if (st)
+        return st;
+    for (size_t i = 0; i < n; i++)
+        put_58(of.fp, &rec[i]);
+    st = ema_outfile_commit(&of, err);
+    if (st)
+        ema_outfile_abort(&of);
+    return st;
+}
+
+/* ---- FRF sets ------------------------------------------------------------------------------- */
+
+/* Ordinate numerator (record 9) of each FRF type: specific data type and unit. The length
+ * exponent is 1 for all three (response in metres per second^k), the force exponent belongs to
+ * the denominator (record 10, excitation force, N). */
+static void frf_axes(ema_frf_type type, ema_uff_axis axis[4])
+{
+    memset(axis, 0, 4 * sizeof *axis);
+    axis[0].data_type = 18;
+    ema_strlcpy(axis[0].label, "Frequency", sizeof axis[0].label);
+    ema_strlcpy(axis[0].units, "Hz", sizeof axis[0].units);
+    axis[1].length_exp = 1;
+    switch (type) {
+    case EMA_FRF_MOBILITY:
+        axis[1].data_type = 11;
+        ema_strlcpy(axis[1].label, "Velocity", sizeof axis[1].label);
+        ema_strlcpy(axis[1].units, "m/s", sizeof axis[1].units);
+        break;
+    case EMA_FRF_RECEPTANCE:
+        axis[1].data_type = 8;
+        ema_strlcpy(axis[1].label, "Displacement", sizeof axis[1].label);
+        ema_strlcpy(axis[1].units, "m", sizeof axis[1].units);
+        break;
+    default:
+        axis[1].data_type = 12;
+        ema_strlcpy(axis[1].label, "Acceleration", sizeof axis[1].label);
+        ema_strlcpy(axis[1].units, "m/s^2", sizeof axis[1].units);
+        break;
+    }
+    axis[2].data_type = 13;
+    axis[2].force_exp = 1;
+    ema_strlcpy(axis[2].label, "Force", sizeof axis[2].label);
+    ema_strlcpy(axis[2].units, "N", sizeof axis[2].units);
+}
+
+ema_status ema_uff_write_frf_set(const char *path, const ema_frf_set *set, int binary,
+                                 ema_error *err)
+{
+    if (!set || set->n_freq < 1 || set->n_frf < 1 || !set->h || !set->resp_node ||
+        !set->resp_dir || !set->ref_node || !set->ref_dir)
+        return ema_fail(err, EMA_EINVAL, "%s: empty FRF set", path ? path : "");
+    if (!(set->df_hz > 0) || !isfinite(set->df_hz) || !(set->f0_hz >= 0) ||
+        !isfinite(set->f0_hz))
+        return ema_fail(err, EMA_EINVAL, "%s: frequency axis from %g Hz, %g Hz apart: expected "
+                        "a finite start >= 0 and spacing > 0", path, set->f0_hz, set->df_hz);
+    if (!(set->exp_window_tau_s >= 0) || !isfinite(set->exp_window_tau_s))
+        return ema_fail(err, EMA_EINVAL, "%s: exp_window_tau_s = %g: expected finite >= 0", path,
+                        set->exp_window_tau_s);
+    if ((int)set->type < 0 || (int)set->type > 2)
+        return ema_fail(err, EMA_EINVAL, "%s: unknown FRF type %d", path, (int)set->type);
+    size_t nv = set->n_freq * set->n_frf;
+    for (size_t i = 0; i < nv; i++) {
+        if (!isfinite(creal(set->h[i])) || !isfinite(cimag(set->h[i])))
+            return ema_fail(err, EMA_EINVAL, "%s: FRF %zu, line %zu is NaN or Inf", path,
+                            i / set->n_freq + 1, i % set->n_freq + 1);
+        if (set->coherence && !isfinite(set->coherence[i]))
+            return ema_fail(err, EMA_EINVAL, "%s: coherence %zu, line %zu is NaN or Inf", path,
+                            i / set->n_freq + 1, i % set->n_freq + 1);
+    }
+    ema_uff_58 r;
+    memset(&r, 0, sizeof r);
+    r.binary = binary ? 1 : 0;
+    r.even = 1;
+    r.n = set->n_freq;
+    r.x0 = set->f0_hz;
+    r.dx = set->df_hz;
+    snprintf(r.id[1], sizeof r.id[1], "written by ema %s", ema_version());
+    snprintf(r.id[4], sizeof r.id[4], "ema f0_hz=%.16e df_hz=%.16e", set->f0_hz, set->df_hz);
+    for (size_t i = 0; i < set->n_frf; i++)
+        if (!fits(set->resp_node[i], -999999999, 2147483647) ||
+            !fits(set->ref_node[i], -999999999, 2147483647) || !fits(set->resp_dir[i], -999, 9999) ||
+            !fits(set->ref_dir[i], -999, 9999))
+            return ema_fail(err, EMA_EINVAL, "%s: FRF %zu: node %d dir %d / node %d dir %d does "
+                            "not fit the UFF fields (I10, I4)", path, i + 1, set->resp_node[i],
+                            set->resp_dir[i], set->ref_node[i], set->ref_dir[i]);
+    ema_outfile of;
+    ema_status st = ema_outfile_open(&of, path, err);
+    if (st)
+        return st;
+    for (int pass = 0; pass < (set->coherence ? 2 : 1); pass++) {
+        for (size_t i = 0; i < set->n_frf; i++) {
+            r.resp_node = set->resp_node[i];
+            r.ref_node = set->ref_node[i];
+            r.resp_dir = set->resp_dir[i];
+            r.ref_dir = set->ref_dir[i];
+            r.function_id = (int)((size_t)pass * set->n_frf + i + 1);
+            if (pass == 0) {
+                r.function_type = EMA_UFF_FN_FRF;
+                r.ordinate_type = EMA_UFF_COMPLEX_DOUBLE;
+                r.y = (double *)(set->h + i * set->n_freq);
+                frf_axes(set->type, r.axis);
+                snprintf(r.id[0], sizeof r.id[0], "%s node %d dir %d / node %d dir %d",
+                         ema_frf_type_name(set->type), r.resp_node, r.resp_dir, r.ref_node,
+                         r.ref_dir);
+                snprintf(r.id[3], sizeof r.id[3], "ema exp_window_tau_s=%.16e",
+                         set->exp_window_tau_s);
+            } else {
+                r.function_type = EMA_UFF_FN_COHERENCE;
+                r.ordinate_type = EMA_UFF_REAL_DOUBLE;
+                r.y = set->coherence + i * set->n_freq;
+                frf_axes(set->type, r.axis);
+                memset(&r.axis[1], 0, 2 * sizeof r.axis[1]);
+                ema_strlcpy(r.axis[1].label, "Coherence", sizeof r.axis[1].label);
+                snprintf(r.id[0], sizeof r.id[0], "coherence node %d dir %d / node %d dir %d",
+                         r.resp_node, r.resp_dir, r.ref_node, r.ref_dir);
+                r.id[3][0] = '\0';
+            }
+            put_58(of.fp, &r);
+        }
+    }
+    st = ema_outfile_commit(&of, err);
+    if (st)
+        ema_outfile_abort(&of);
+    return st;
+}
+
+/* ---- mode sets ------------------------------------------------------------------------------ */
+
+ema_status ema_uff_write_modes(const char *path, const ema_mode_set *set, ema_error *err)
+{
+    if (!set || set->n_dof < 1 || !set->dof_node || !set->dof_dir ||
+        (set->n_modes && !set->modes))
+        return ema_fail(err, EMA_EINVAL, "%s: empty mode set", path ? path : "");
+    if (set->n_modes == 0)
+        return ema_fail(err, EMA_EINVAL, "%s: mode set without modes", path);
+    /* values per node: 1 (all scalar), 3 (translations), 6 (with rotations) */
+    int any_scalar = 0, any_dir = 0, any_rot = 0;
+    for (size_t j = 0; j < set->n_dof; j++) {
+        int d = abs(set->dof_dir[j]);
+        if (d > 6)
+            return ema_fail(err, EMA_EINVAL, "%s: DOF %zu: direction code %d: expected -6 to 6",
+                            path, j + 1, set->dof_dir[j]);
+        any_scalar |= d == 0;
+        any_dir |= d != 0;
+        any_rot |= d > 3;
+    }
+    if (any_scalar && any_dir)
+        return ema_fail(err, EMA_EINVAL, "%s: scalar and directional DOFs mixed: dataset 55 holds "
+                        "one kind", path);
+    int ndv = any_scalar ? 1 : any_rot ? 6 : 3;
+    /* nodes in order of first appearance, and the slot of each DOF */
+    int *nodes = ema_calloc(set->n_dof, sizeof *nodes);
+    size_t *slot = ema_calloc(set->n_dof, sizeof *slot);
+    if (!nodes || !slot) {
+        free(nodes);
+        free(slot);
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", path);
+    }
+    size_t n_nodes = 0;
+    ema_status st = EMA_OK;
+    for (size_t j = 0; j < set->n_dof && !st; j++) {
+        size_t k = 0;
+        while (k < n_nodes && nodes[k] != set->dof_node[j])
+            k++;
+        if (k == n_nodes)
+            nodes[n_nodes++] = set->dof_node[j];
+        int d = abs(set->dof_dir[j]);
+        slot[j] = k * (size_t)ndv + (size_t)(d ? d - 1 : 0);
+        for (size_t i = 0; i < j; i++)
+            if (slot[i] == slot[j])
+                st = ema_fail(err, EMA_EINVAL, "%s: DOFs %zu and %zu are the same node and "
+                              "direction", path, i + 1, j + 1);
+    }
+    for (size_t m = 0; m < set->n_modes && !st; m++) {
+        const ema_mode *md = &set->modes[m];
+        if (!(md->frequency_hz > 0) || !isfinite(md->frequency_hz) ||
+            !(fabs(md->damping_ratio) < 1))
+            st = ema_fail(err, EMA_EINVAL, "%s: mode %zu: %g Hz, damping ratio %g: expected "
+                          "frequency > 0 and |damping ratio| < 1", path, m + 1, md->frequency_hz,
+                          md->damping_ratio);
+        for (size_t j = 0; j < set->n_dof && !st; j++)
+            if (!md->shape || !isfinite(creal(md->shape[j])) || !isfinite(cimag(md->shape[j])))
+                st = ema_fail(err, EMA_EINVAL, "%s: mode %zu, DOF %zu: shape value is NaN or Inf",
+                              path, m + 1, j + 1);
+    }
+    double complex *vals = st ? NULL : ema_calloc(n_nodes * (size_t)ndv, sizeof *vals);
+    if (!st && !vals)
+        st = ema_fail(err, EMA_ENOMEM, "%s: out of memory", path);
+    ema_outfile of;
+    if (!st)
+        st = ema_outfile_open(&of, path, err);
+    if (st) {
+        free(nodes);
+        free(slot);
+        free(vals);
+        return st;
+    }
+    int unity_a = strcmp(set->scaling, "unity-modal-a") == 0;
+    FILE *fp = of.fp;
+    for (size_t m = 0; m < set->n_modes; m++) {
+        const ema_mode *md = &set->modes[m];
+        double w = 2.0 * M_PI * md->frequency_hz, z = md->damping_ratio;
+        double complex lambda = -z * w + I * w * sqrt(1.0 - z * z);
+        double complex a = unity_a ? 1.0 : 0.0, b = -lambda * a;
+        char s[96];
+        fprintf(fp, "%6d\n%6d\n", -1, 55);
+        fprintf(fp, "mode %d\n", md->index);
+        fprintf(fp, "ema frequency_hz=%.16e damping_ratio=%.16e\n", md->frequency_hz, z);
+        fprintf(fp, "NONE\n");
+        snprintf(s, sizeof s, "ema method=%s scaling=%s frf_type=%s", set->method, set->scaling,
+                 set->frf_type);
+        char c[96];
+        clean(c, 80, s);
+        fprintf(fp, "%s\nNONE\n", c);
+        fprintf(fp, "%10d%10d%10d%10d%10d%10d\n", 1, 3, ndv == 1 ? 1 : ndv == 3 ? 2 : 3, 8, 5,
+                ndv);
+        fprintf(fp, "%10d%10d%10d%10d\n", 2, 6, 1, md->index);
+        fprintf(fp, "%13.5E%13.5E%13.5E%13.5E%13.5E%13.5E\n", creal(lambda), cimag(lambda),
+                creal(a), cimag(a), creal(b), cimag(b));
+        memset(vals, 0, n_nodes * (size_t)ndv * sizeof *vals);
+        for (size_t j = 0; j < set->n_dof; j++)
+            vals[slot[j]] = set->dof_dir[j] < 0 ? -md->shape[j] : md->shape[j];
+        for (size_t k = 0; k < n_nodes; k++) {
+            fprintf(fp, "%10d\n", nodes[k]);
+            for (int d = 0; d < ndv; d++) {
+                double complex v = vals[k * (size_t)ndv + (size_t)d];
+                fprintf(fp, "%13.5E%13.5E", creal(v), cimag(v));
+                if (d % 3 == 2 || d + 1 == ndv)
+                    fputc('\n', fp);
+            }
+        }
+        fprintf(fp, "%6d\n", -1);
+    }
+    free(nodes);
+    free(slot);
+    free(vals);
+    st = ema_outfile_commit(&of, err);
+    if (st)
+        ema_outfile_abort(&of);
+    return st;
+}
