@@ -88,12 +88,6 @@ EMA_API void ema_stab_diagram_free(ema_stab_diagram *d);
 EMA_API ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg,
                                   ema_stab_diagram **out, ema_error *err);
 
-/* Poles of every model order by the poly-reference least-squares complex frequency-domain
- * method (pLSCF, "PolyMAX"-type, scalar common denominator, z = exp(-i w dt) on the band's
- * own half circle). Same arguments and results as ema_lsce_poles(). */
-EMA_API ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg,
-                                   ema_stab_diagram **out, ema_error *err);
-
 /* (Re)classify every pole of d against the previous order with the tolerances of cfg
  * (tol_freq, tol_damp, tol_mac; NULL = defaults). The match is the pole of the previous order
  * nearest in the complex plane (|lambda - lambda_prev|). */
