@@ -289,7 +289,7 @@ ema_tire_fit_lm_config ema_tire_fit_lm_config_default(void)
     c.rtol = 1e-14;
     c.xtol = 1e-12;
     c.diff_step = 1e-6;
-    c.rcond_min = 1e-10;
+    c.rcond_min = 1e-8;
     return c;
 }
 

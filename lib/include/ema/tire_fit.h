@@ -68,7 +68,8 @@ typedef struct ema_tire_fit_lm_config {
     double xtol;             /* stop when the step is shorter than xtol (1 + |x|), > 0 (1e-12) */
     double diff_step;        /* central-difference step of the numerical Jacobian, in x units,
                                 > 0 (1e-6; x are log-parameters: a relative step) */
-    double rcond_min;        /* J is singular when s_min / s_max < rcond_min, > 0 (1e-10) */
+    double rcond_min;        /* J is singular when s_min / s_max < rcond_min, > 0 (1e-8: a
+                                numerical Jacobian is good to about 1e-10 of its norm) */
 } ema_tire_fit_lm_config;
 
 EMA_API ema_tire_fit_lm_config ema_tire_fit_lm_config_default(void);
