@@ -1,5 +1,5 @@
 # Benchmarks: `meson test -C build --benchmark` prints their figures. Built when their file exists.
-benches = ['frf', 'lsce', 'tire', 'diagnose']
+benches = ['frf', 'lsce', 'tire', 'tire_fit', 'diagnose']
 foreach b : benches
   src = 'bench_' + b + '.c'
   if fs.exists(src)
