@@ -48,6 +48,7 @@ static void usage(FILE *out)
             "  --pulse SHAPE      half-sine (default) or hann\n"
             "  --pulse-ms T       nominal contact time, ms (default 2)\n"
             "  --fs HZ            sample rate, Hz (default 2560)\n"
+            "  --no-rim           leave out the rim channel (it records only sensor noise)\n"
             "  -q, --quiet        no progress line\n"
             "  --help             this text\n");
 }
@@ -75,7 +76,7 @@ static int parse_double(const char *s, double *out)
 int cmd_simulate(int argc, char **argv)
 {
     enum { O_PARAMS = 256, O_SEED, O_SNR, O_HITS, O_DOUBLE, O_OVER, O_POINTS, O_SEGMENTS,
-           O_PULSE, O_PULSE_MS, O_FS, O_HELP };
+           O_PULSE, O_PULSE_MS, O_FS, O_NO_RIM, O_HELP };
     static const struct option opts[] = {
         {"params", required_argument, NULL, O_PARAMS}, {"output", required_argument, NULL, 'o'},
         {"seed", required_argument, NULL, O_SEED},     {"snr-db", required_argument, NULL, O_SNR},
@@ -86,11 +87,11 @@ int cmd_simulate(int argc, char **argv)
         {"segments", required_argument, NULL, O_SEGMENTS},
         {"pulse", required_argument, NULL, O_PULSE},
         {"pulse-ms", required_argument, NULL, O_PULSE_MS},
-        {"fs", required_argument, NULL, O_FS},         {"quiet", no_argument, NULL, 'q'},
+        {"fs", required_argument, NULL, O_FS},         {"no-rim", no_argument, NULL, O_NO_RIM},         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, O_HELP},           {NULL, 0, NULL, 0}};
     const char *params_path = NULL, *out_dir = NULL;
     size_t points = 34, segments = 102, v;
-    int quiet = 0;
+    int quiet = 0, no_rim = 0;
     ema_simulate_config cfg;
     ema_simulate_config_default(&cfg);
     optind = 1;
@@ -151,6 +152,7 @@ int cmd_simulate(int argc, char **argv)
             if (parse_double(optarg, &cfg.fs_hz))
                 return cli_usage(cmd, "--fs '%s': expected a number", optarg);
             break;
+        case O_NO_RIM: no_rim = 1; break;
         case O_HELP: usage(stdout); return 0;
         default: return cli_usage(cmd, "unknown option");
         }
@@ -203,7 +205,7 @@ int cmd_simulate(int argc, char **argv)
     node[points] = 101, set_node[points] = EMA_TIRE_SIDEWALL_NODE0;
     node[points + 1] = 201, set_node[points + 1] = 0; /* the rim is fixed */
     const int resp[3] = {1, 101, 201};
-    ema_simulate_layout layout = {n_pts, pts, 3, resp, points, exc};
+    ema_simulate_layout layout = {n_pts, pts, no_rim ? 2 : 3, resp, points, exc};
 
     int rc = EXIT_RUNTIME;
     ema_simulate_model *model = NULL;

@@ -1,0 +1,73 @@
+#!/bin/bash
+# The whole chain on the tire model: ema tire params -> ema simulate (virtual hammer test) ->
+# ema frf -> ema modes gives back the model's natural frequencies (from truth.json) within 0.2 %
+# and damping ratios within 5 % relative. Prints TAP.
+set -u
+ema=${EMA_BIN:?EMA_BIN must name the ema binary}
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/ema-chain-XXXXXX")
+trap 'rm -rf "$tmp"' EXIT
+n=0
+fails=0
+check() { # check "description" command...
+    n=$((n + 1))
+    local what=$1
+    shift
+    if "$@" >"$tmp/out.$n" 2>&1; then
+        echo "ok $n - $what"
+    else
+        echo "not ok $n - $what"
+        sed 's/^/# /' "$tmp/out.$n"
+        fails=$((fails + 1))
+    fi
+}
+check "tire parameters" "$ema" tire params -o "$tmp/p.json"
+# 6 tread points (every 17th of 102 segments), tread A and sidewall D responses
+check "virtual hammer test" "$ema" simulate --params "$tmp/p.json" -o "$tmp/camp" --points 6 \
+    --no-rim --seed 3 -q
+check "campaign files" test -s "$tmp/camp/campaign.json" -a -s "$tmp/camp/hits/T06.flac" \
+    -a -s "$tmp/camp/truth.json"
+check "FRFs" "$ema" frf "$tmp/camp/campaign.json" -o "$tmp/frf.uff" -q
+check "modes" "$ema" modes "$tmp/frf.uff" -o "$tmp/modes.json" --band 40:310 --order-max 16 -q
+
+# "frequency_hz" and "damping_ratio" of each mode, one mode per line
+pairs() {
+    grep -o '"\(frequency_hz\|damping_ratio\)": [-0-9.eE+]*' "$1" |
+        awk '{ v = $2 } /frequency_hz/ { f = v } /damping_ratio/ { print f, v }'
+}
+compare() {
+    pairs "$tmp/camp/truth.json" >"$tmp/truth.txt"
+    pairs "$tmp/modes.json" >"$tmp/found.txt"
+    awk -v found="$tmp/found.txt" '
+        BEGIN { while ((getline line < found) > 0) { split(line, a, " "); nf++; ff[nf] = a[1]; fz[nf] = a[2] } }
+        { nt++; tf[nt] = $1; tz[nt] = $2 }
+        END {
+            bad = 0
+            if (nf < 8) { printf "only %d modes identified\n", nf; bad = 1 }
+            # every identified mode is a model mode: nearest truth frequency within 0.2 %,
+            # its damping ratio within 5 %
+            for (i = 1; i <= nf; i++) {
+                best = 0
+                for (j = 1; j <= nt; j++)
+                    if (!best || (ff[i] - tf[j])^2 < (ff[i] - tf[best])^2) best = j
+                ef = (ff[i] - tf[best]) / tf[best]; ez = (fz[i] - tz[best]) / tz[best]
+                printf "found %.3f Hz %.4f  model %.3f Hz %.4f  (%+.3f %%, %+.1f %%)\n", ff[i], fz[i], tf[best], tz[best], 100 * ef, 100 * ez
+                if (ef > 0.002 || ef < -0.002 || ez > 0.05 || ez < -0.05) bad = 1
+            }
+            # every model mode below 150 Hz that is 4 % clear of its neighbours is found
+            for (j = 1; j <= nt; j++) {
+                if (tf[j] > 150) continue
+                clear = 1
+                for (k = 1; k <= nt; k++)
+                    if (k != j && (tf[k] - tf[j])^2 < (0.04 * tf[j])^2 && tf[k] != tf[j]) clear = 0
+                if (!clear) continue
+                hit = 0
+                for (i = 1; i <= nf; i++) if ((ff[i] - tf[j])^2 < (0.002 * tf[j])^2) hit = 1
+                if (!hit) { printf "model mode %.3f Hz not found\n", tf[j]; bad = 1 }
+            }
+            exit bad
+        }' "$tmp/truth.txt"
+}
+check "identified modes are the model's: frequency within 0.2 %, damping within 5 %" compare
+sed 's/^/# /' "$tmp/out.$n"
+echo "1..$n"
+exit 0
