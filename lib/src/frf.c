@@ -423,14 +423,15 @@ static ema_status process_recording(run_ctx *x, size_t i, ema_recording *r,
         ema_hit *hit = &hits[h];
         ema_hit_check_block(hit, bl, chans, (size_t)r->n_channels, force_ch, n, r->bits, r->fs_hz,
                             &c->processing);
-        if (hit->verdict == EMA_HIT_OK && h + 1 < nh && hit->block_start + bl > hits[h + 1].block_start)
+        if (hit->verdict == EMA_HIT_OK && h + 1 < nh &&
+            hit->block_start + bl - hit->lead_zeros > hits[h + 1].block_start)
             snprintf(hit->reason, sizeof hit->reason,
                      "block of %.3f s runs into the next hit at %.3f s", (double)bl / r->fs_hz,
                      (double)hits[h + 1].trigger / r->fs_hz),
                 hit->verdict = EMA_HIT_NO_ROOM;
         if (hit->verdict != EMA_HIT_OK)
             continue;
-        size_t b0 = hit->block_start;
+        size_t b0 = hit->block_start, lz = hit->lead_zeros, span = bl - lz;
         /* remove the offsets seen before the pulse */
         size_t npre = hit->pulse_start > b0 ? hit->pulse_start - b0 : 0;
         double mean = 0;
@@ -439,8 +440,10 @@ static ema_status process_recording(run_ctx *x, size_t i, ema_recording *r,
                 mean += force[b0 + k];
             mean /= (double)npre;
         }
-        for (size_t k = 0; k < bl; k++)
-            fblock[k] = force[b0 + k] - mean;
+        for (size_t k = 0; k < lz; k++)
+            fblock[k] = 0.0;
+        for (size_t k = 0; k < span; k++)
+            fblock[lz + k] = force[b0 + k] - mean;
         for (size_t j = 0; j < nr; j++) {
             const double *xr = r->data + (size_t)(c->channels[x->resp_ch[j]].channel - 1) * n;
             double *dst = rblock + j * bl;
@@ -450,8 +453,10 @@ static ema_status process_recording(run_ctx *x, size_t i, ema_recording *r,
                     m += xr[b0 + k];
                 m /= (double)npre;
             }
-            for (size_t k = 0; k < bl; k++)
-                dst[k] = (xr[b0 + k] - m) * x->resp_factor[j];
+            for (size_t k = 0; k < lz; k++)
+                dst[k] = 0.0;
+            for (size_t k = 0; k < span; k++)
+                dst[lz + k] = (xr[b0 + k] - m) * x->resp_factor[j];
             rptr[j] = dst;
         }
         if ((st = ema_frf_estimator_push(est, fblock, rptr, hit, err)))
@@ -470,28 +475,6 @@ static ema_status process_recording(run_ctx *x, size_t i, ema_recording *r,
         }
         return ema_fail(err, EMA_ENODATA, "%s: no accepted hit (%zu found: %s)", rs->file,
                         n_found, why);
-    }
-    size_t k0, nl;
-    ema_frf_estimator_lines(est, &k0, &nl);
-    if (rep->n_accepted >= 2) {
-        double complex *h = ema_calloc(nl * nr, sizeof *h);
-        double *coh = ema_calloc(nl * nr, sizeof *coh);
-        if (!h || !coh) {
-            free(h);
-            free(coh);
-            return ema_fail(err, EMA_ENOMEM, "out of memory");
-        }
-        ema_frf_estimator_result(est, EMA_H1, h, coh, nl, NULL);
-        double fdf = r->fs_hz / (double)bl, m = 1.0;
-        for (size_t j = 0; j < nr; j++)
-            for (size_t k = 0; k < nl; k++) {
-                double f = (double)(k0 + k) * fdf;
-                if (f >= c->processing.band_lo_hz && f > 0 && coh[k + j * nl] < m)
-                    m = coh[k + j * nl];
-            }
-        rep->min_coherence = m;
-        free(h);
-        free(coh);
     }
     pthread_mutex_lock(&x->lock);
     st = ema_frf_estimator_merge(x->group[x->rec_group[i]], est, err);
@@ -648,7 +631,7 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
             double width_s = (double)(hits[0].pulse_end - hits[0].pulse_start) / fs;
             fw = fmax(10.0 * width_s, 0.002);
         }
-        size_t pre = hits[0].trigger - hits[0].block_start;
+        size_t pre = hits[0].trigger - hits[0].block_start + hits[0].lead_zeros;
         size_t need = pre + (size_t)ceil(fw * fs) + 16;
         if (bl < 16 || bl < need) {
             st = ema_fail(err, EMA_EFORMAT,
@@ -760,6 +743,19 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
                 set->ref_node[base + j] = x.group_node[g];
                 set->ref_dir[base + j] = ep ? ep->direction : EMA_DIR_RADIAL;
             }
+        }
+        /* smallest coherence in the band of the averaged FRFs each recording contributes to */
+        for (size_t i = 0; i < c->n_recordings; i++) {
+            size_t g = x.rec_group[i];
+            double m = INFINITY;
+            for (size_t j = 0; j < x.n_resp; j++)
+                for (size_t k = 0; k < nl; k++) {
+                    double f = set->f0_hz + (double)k * set->df_hz;
+                    if (f > 0 && f >= p->band_lo_hz && (p->band_hi_hz <= 0 || f <= p->band_hi_hz))
+                        m = fmin(m, set->coherence[k + (g * x.n_resp + j) * nl]);
+                }
+            rep->recordings[i].min_coherence =
+                ema_frf_estimator_count(x.group[g]) >= 2 && isfinite(m) ? m : NAN;
         }
         if ((st = ema_frf_set_set_points(set, c->points, c->n_points, err))) {
             ema_frf_set_free(set);

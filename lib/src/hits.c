@@ -106,6 +106,7 @@ ema_status ema_hits_find(const double *force, size_t n, double fs_hz, const ema_
             h->pulse_end = pe;
             h->peak_n = force[peak];
             h->block_start = trig > pre ? trig - pre : 0;
+            h->lead_zeros = trig > pre ? 0 : pre - trig;
             h->verdict = EMA_HIT_OK;
         }
         count++;
@@ -136,7 +137,8 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
                          const ema_processing *p)
 {
     h->block_len = block_len;
-    if (h->block_start + block_len > n) {
+    size_t span = block_len > h->lead_zeros ? block_len - h->lead_zeros : 0;
+    if (h->block_start + span > n) {
         reject(h, EMA_HIT_NO_ROOM,
                "block of %.3f s from %.3f s runs past the end of the recording (%.3f s)",
                (double)block_len / fs_hz, (double)h->block_start / fs_hz, (double)n / fs_hz);
@@ -145,8 +147,7 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
     const double *f = chans[force_ch] + h->block_start;
     size_t pe = h->pulse_end - h->block_start;
     double lim = p->double_hit_level * fabs(h->peak_n);
-    /* after the pulse has ended, wait until the force has stayed low for a pulse length */
-    for (size_t k = pe; k < block_len; k++)
+    for (size_t k = pe; k < span; k++)
         if (fabs(f[k]) > lim) {
             reject(h, EMA_HIT_DOUBLE,
                    "double hit: second pulse %.1f ms after the first, %.0f %% of its peak",
@@ -155,32 +156,33 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
             break;
         }
     double full = bits > 0 ? 1.0 - 2.0 * ldexp(1.0, -(bits - 1)) : INFINITY;
+    double lsb = bits > 0 ? ldexp(1.0, -(bits - 1)) : 0.0;
     for (size_t c = 0; c < n_ch; c++) {
         const double *x = chans[c] + h->block_start;
         double xmax = 0;
-        for (size_t k = 0; k < block_len; k++)
+        size_t at = 0;
+        for (size_t k = 0; k < span; k++)
             if (fabs(x[k]) > xmax)
-                xmax = fabs(x[k]);
+                xmax = fabs(x[k]), at = k;
         if (!(xmax > 0))
             continue;
         if (xmax >= full) {
             reject(h, EMA_HIT_OVERLOAD, "overload: channel %zu reaches full scale at %.4f s",
-                   c + 1, (double)(h->block_start) / fs_hz);
+                   c + 1, (double)(h->block_start + at) / fs_hz);
             return;
         }
-        /* flat top: 3 or more equal samples at the extreme */
-        size_t run = 1;
-        for (size_t k = 1; k < block_len; k++) {
-            if (x[k] == x[k - 1] && fabs(x[k]) >= 0.999 * xmax) {
-                if (++run >= 3) {
-                    reject(h, EMA_HIT_OVERLOAD,
-                           "overload: channel %zu clipped (flat at %.6g) at %.4f s", c + 1, x[k],
-                           (double)(h->block_start + k) / fs_hz);
-                    return;
-                }
-            } else {
-                run = 1;
-            }
+        /* clipping leaves several samples at exactly the largest magnitude; with integer data
+         * only above 256 LSB, where quantisation alone rarely makes such ties */
+        if (xmax < 256.0 * lsb)
+            continue;
+        size_t ties = 0;
+        for (size_t k = 0; k < span; k++)
+            ties += fabs(x[k]) == xmax;
+        if (ties >= 3) {
+            reject(h, EMA_HIT_OVERLOAD,
+                   "overload: channel %zu clipped (%zu samples at %.6g) from %.4f s", c + 1, ties,
+                   x[at], (double)(h->block_start + at) / fs_hz);
+            return;
         }
     }
 }

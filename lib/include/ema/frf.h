@@ -74,8 +74,8 @@ EMA_API ema_status ema_frf_estimator_result(const ema_frf_estimator *est, ema_es
 typedef struct ema_frf_recording_report {
     size_t n_found;            /* hits found */
     size_t n_accepted;         /* hits accepted */
-    double min_coherence;      /* smallest coherence in the band over this recording's responses
-                                  (NaN with fewer than two accepted hits) */
+    double min_coherence;      /* smallest coherence in the band of the averaged FRFs of this
+                                  recording's excitation node (NaN with fewer than two hits) */
     size_t n_hits;             /* entries in hits (at most 64 are kept) */
     ema_hit hits[64];
 } ema_frf_recording_report;

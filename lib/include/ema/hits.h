@@ -23,8 +23,11 @@ typedef struct ema_hit {
     size_t pulse_start;    /* pulse: frames around the peak where |force| >= 2 % of the peak */
     size_t pulse_end;      /* one past the last pulse frame */
     double peak_n;         /* force at the peak, N (signed) */
-    size_t block_start;    /* first frame of the analysis block */
-    size_t block_len;      /* frames in the block (0 until set) */
+    size_t block_start;    /* first recorded frame of the analysis block */
+    size_t lead_zeros;     /* frames of zeros the block starts with, when the trigger is closer
+                              to the recording's start than the pre-trigger time (every block
+                              then has the trigger at the same place) */
+    size_t block_len;      /* frames in the block, leading zeros included (0 until set) */
     ema_hit_verdict verdict;
     char reason[160];      /* "" when accepted, otherwise one line */
 } ema_hit;
@@ -35,15 +38,17 @@ EMA_API const char *ema_hit_verdict_name(ema_hit_verdict v);
 /* Find the hits in force[0..n) (physical units). A trigger is a crossing of trigger_level times
  * the largest |force| of the recording; pulses that start within max(50 ms, 20 pulse lengths)
  * after the previous pulse belong to the same hit (they make it a double hit). Fills at most
- * cap hits (trigger, peak, pulse, block_start = trigger - pretrigger, clamped at 0) and sets
+ * cap hits (trigger, peak, pulse, block_start = trigger - pretrigger, clamped at 0 with the
+ * difference in lead_zeros) and sets
  * *n_found to the number found (which may exceed cap). Hits in a group of pulses get
  * EMA_HIT_DOUBLE. Returns EMA_OK, EMA_ENODATA (all-zero force, no trigger), EMA_EINVAL. */
 EMA_API ema_status ema_hits_find(const double *force, size_t n, double fs_hz,
                                  const ema_processing *p, ema_hit *hits, size_t cap,
                                  size_t *n_found, ema_error *err);
 
-/* Largest block length, frames, that fits every hit of hits[0..n_hits): up to the next hit's
- * block start, or the end of the recording (n_frames). 0 if none fits. */
+/* Largest block length, frames, that fits every hit of hits[0..n_hits): the recorded frames from
+ * its block start up to the next hit's block start, or the end of the recording (n_frames);
+ * leading zeros then shorten the recorded part of a block. 0 if none fits. */
 EMA_API size_t ema_hits_max_block(const ema_hit *hits, size_t n_hits, size_t n_frames);
 
 /* Check the block of one hit: room, second pulse (above double_hit_level of the peak after the

@@ -1,0 +1,232 @@
+/* FRFs from real impact-hammer recordings (tests/data/impact-siso, pyFRF, LGPL-3.0): known
+ * resonances and coherence, and hits spoiled on purpose rejected for the right reason. */
+#include <complex.h>
+#include <sndfile.h>
+#include <string.h>
+
+#include "ema_test.h"
+#include "ema/campaign.h"
+#include "ema/frf.h"
+#include "ema/recording.h"
+
+static char tmpdir[256];
+
+static void write_wav(const char *path, const double *inter, size_t frames, int channels,
+                      int fs)
+{
+    SF_INFO info;
+    memset(&info, 0, sizeof info);
+    info.samplerate = fs;
+    info.channels = channels;
+    info.format = SF_FORMAT_WAV | SF_FORMAT_FLOAT;
+    SNDFILE *sf = sf_open(path, SFM_WRITE, &info);
+    assert_non_null(sf);
+    assert_int_equal(sf_writef_double(sf, inter, (sf_count_t)frames), (sf_count_t)frames);
+    sf_close(sf);
+}
+
+static ema_recording *load(int k)
+{
+    char rel[64], path[512];
+    snprintf(rel, sizeof rel, "impact-siso/impact_%d.wav", k);
+    ema_recording *r = NULL;
+    assert_int_equal(ema_recording_read(ema_test_data(path, sizeof path, rel), 0, &r, NULL),
+                     EMA_OK);
+    assert_int_equal(r->n_channels, 2);
+    assert_int_equal(r->n_frames, 25600);
+    assert_close(r->fs_hz, 25600, 0, 0);
+    assert_true(r->is_float);
+    return r;
+}
+
+/* Two recordings back to back in one file; spoil() may alter the second (deinterleaved). */
+static void two_hit_file(const char *path, int a, int b, void (*spoil)(double *f, double *x,
+                                                                     size_t n))
+{
+    ema_recording *ra = load(a), *rb = load(b);
+    size_t n = ra->n_frames;
+    double *f2 = malloc(n * sizeof *f2), *x2 = malloc(n * sizeof *x2);
+    memcpy(f2, rb->data, n * sizeof *f2);
+    memcpy(x2, rb->data + n, n * sizeof *x2);
+    if (spoil)
+        spoil(f2, x2, n);
+    double *inter = malloc(4 * n * sizeof *inter);
+    for (size_t k = 0; k < n; k++) {
+        inter[2 * k] = ra->data[k];
+        inter[2 * k + 1] = ra->data[n + k];
+        inter[2 * (n + k)] = f2[k];
+        inter[2 * (n + k) + 1] = x2[k];
+    }
+    write_wav(path, inter, 2 * n, 2, 25600);
+    free(inter);
+    free(f2);
+    free(x2);
+    ema_recording_free(ra);
+    ema_recording_free(rb);
+}
+
+/* A second pulse 6 ms after the first at 40 % of its size. */
+static void add_double_hit(double *f, double *x, size_t n)
+{
+    size_t d = (size_t)(0.006 * 25600);
+    for (size_t k = n - 1; k >= d; k--)
+        f[k] += 0.4 * f[k - d];
+}
+
+/* The response clipped at 50 % of its peak. */
+static void clip_response(double *f, double *x, size_t n)
+{
+    double m = 0;
+    for (size_t k = 0; k < n; k++)
+        m = fmax(m, fabs(x[k]));
+    for (size_t k = 0; k < n; k++)
+        x[k] = fmax(-0.5 * m, fmin(0.5 * m, x[k]));
+}
+
+static void write_campaign(const char *path, const char *const *files, size_t n)
+{
+    char data[512];
+    ema_test_data(data, sizeof data, "impact-siso");
+    FILE *fp = fopen(path, "w");
+    assert_non_null(fp);
+    fprintf(fp, "{\"format\": \"ema-campaign-1\", \"name\": \"impact-siso\", "
+                "\"frf_type\": \"accelerance\",\n"
+                " \"points\": [{\"node\": 1, \"label\": \"P\", \"direction\": \"+z\"}],\n"
+                " \"channels\": [{\"channel\": 1, \"quantity\": \"force\", \"unit\": \"N\", "
+                "\"scale\": 1.0},\n"
+                "  {\"channel\": 2, \"quantity\": \"acceleration\", \"unit\": \"m/s^2\", "
+                "\"node\": 1, \"scale\": 1.0}],\n"
+                " \"recordings\": [");
+    for (size_t i = 0; i < n; i++)
+        fprintf(fp, "%s{\"file\": \"%s\", \"excitation_node\": 1}", i ? ", " : "", files[i]);
+    fprintf(fp, "],\n \"processing\": {\"band_hz\": [100, 5000], \"estimator\": \"H1\"}}\n");
+    fclose(fp);
+}
+
+static void known_resonances_and_coherence(void **state)
+{
+    (void)state;
+    char files[5][512], camp[512];
+    const char *fp[5];
+    for (int k = 0; k < 5; k++) {
+        char rel[64];
+        snprintf(rel, sizeof rel, "impact-siso/impact_%d.wav", k + 1);
+        ema_test_data(files[k], sizeof files[k], rel);
+        fp[k] = files[k];
+    }
+    snprintf(camp, sizeof camp, "%s/clean.json", tmpdir);
+    write_campaign(camp, fp, 5);
+    ema_campaign *c;
+    ema_error err;
+    assert_int_equal(ema_campaign_read(camp, &c, &err), EMA_OK);
+    ema_frf_set *set;
+    ema_frf_report *rep;
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_OK);
+    assert_int_equal(set->n_frf, 1);
+    assert_close(set->df_hz, 1.0, 1e-12, 0);
+    assert_close(set->f0_hz, 100.0, 1e-12, 0);
+    for (int k = 0; k < 5; k++) {
+        assert_int_equal(rep->recordings[k].n_found, 1);
+        assert_int_equal(rep->recordings[k].n_accepted, 1);
+    }
+    /* resonances known from an independent H1 estimate */
+    const double res[4] = {900, 2640, 3669, 3690};
+    for (int r = 0; r < 4; r++) {
+        size_t best = 0;
+        double bm = 0;
+        for (size_t k = 0; k < set->n_freq; k++) {
+            double f = ema_frf_set_freq(set, k);
+            if (fabs(f - res[r]) <= 0.004 * res[r] && cabs(set->h[k]) > bm)
+                bm = cabs(set->h[k]), best = k;
+        }
+        /* a true local maximum, not the edge of the search window */
+        assert_true(best > 0 && best + 1 < set->n_freq);
+        assert_true(cabs(set->h[best]) > cabs(set->h[best - 1]));
+        assert_true(cabs(set->h[best]) > cabs(set->h[best + 1]));
+        double f = ema_frf_set_freq(set, best);
+        print_message("# resonance near %.0f Hz: %.0f Hz, |H| = %.1f, coherence %.5f\n", res[r],
+                      f, cabs(set->h[best]), set->coherence[best]);
+        assert_close(f, res[r], 0.003, 0);
+        for (long d = -2; d <= 2; d++)
+            assert_true(set->coherence[best + d] > 0.99);
+    }
+    /* accelerance of a lightly damped mode: imaginary part dominates at the peak, positive */
+    size_t k900 = 800;
+    assert_true(cimag(set->h[k900]) > 0.9 * cabs(set->h[k900]));
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
+static void spoiled_hits_rejected_with_reason(void **state)
+{
+    (void)state;
+    char dbl[512], clp[512], camp[512];
+    snprintf(dbl, sizeof dbl, "%s/double.wav", tmpdir);
+    snprintf(clp, sizeof clp, "%s/clipped.wav", tmpdir);
+    two_hit_file(dbl, 1, 2, add_double_hit);
+    two_hit_file(clp, 3, 4, clip_response);
+    const char *files[2] = {"double.wav", "clipped.wav"};
+    snprintf(camp, sizeof camp, "%s/spoiled.json", tmpdir);
+    write_campaign(camp, files, 2);
+    ema_campaign *c;
+    ema_error err;
+    assert_int_equal(ema_campaign_read(camp, &c, &err), EMA_OK);
+    ema_frf_set *set;
+    ema_frf_report *rep;
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_OK);
+    const ema_frf_recording_report *d = &rep->recordings[0], *k = &rep->recordings[1];
+    assert_int_equal(d->n_found, 2);
+    assert_int_equal(d->n_accepted, 1);
+    assert_int_equal(d->hits[0].verdict, EMA_HIT_OK);
+    assert_int_equal(d->hits[1].verdict, EMA_HIT_DOUBLE);
+    print_message("# %s\n", d->hits[1].reason);
+    assert_non_null(strstr(d->hits[1].reason, "double hit"));
+    assert_int_equal(k->n_found, 2);
+    assert_int_equal(k->n_accepted, 1);
+    assert_int_equal(k->hits[0].verdict, EMA_HIT_OK);
+    assert_int_equal(k->hits[1].verdict, EMA_HIT_OVERLOAD);
+    print_message("# %s\n", k->hits[1].reason);
+    assert_non_null(strstr(k->hits[1].reason, "channel 2"));
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+
+    /* a recording whose only hits are spoiled is an error naming the file */
+    ema_recording *r = load(5);
+    size_t n = r->n_frames;
+    double *inter = malloc(2 * n * sizeof *inter);
+    add_double_hit(r->data, r->data + n, n);
+    for (size_t q = 0; q < n; q++)
+        inter[2 * q] = r->data[q], inter[2 * q + 1] = r->data[n + q];
+    char only[512];
+    snprintf(only, sizeof only, "%s/only-double.wav", tmpdir);
+    write_wav(only, inter, n, 2, 25600);
+    free(inter);
+    ema_recording_free(r);
+    const char *f1[1] = {"only-double.wav"};
+    write_campaign(camp, f1, 1);
+    assert_int_equal(ema_campaign_read(camp, &c, &err), EMA_OK);
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_ENODATA);
+    print_message("# %s\n", err.detail);
+    assert_non_null(strstr(err.detail, "only-double.wav"));
+    assert_non_null(strstr(err.detail, "double hit"));
+    assert_null(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    return ema_test_tmpdir(tmpdir, sizeof tmpdir) ? 0 : -1;
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(known_resonances_and_coherence),
+        cmocka_unit_test(spoiled_hits_rejected_with_reason),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}
