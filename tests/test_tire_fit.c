@@ -263,6 +263,41 @@ static void test_standard_errors_cover_truth(void **state)
     }
 }
 
+/* Fitted on the noisy n = 3..6 modes, the predictions of n = 1, 2, 7..10 carry standard errors
+ * propagated from the parameter covariance: they cover the noise-free truth. */
+static void test_prediction_errors_cover_truth(void **state)
+{
+    (void)state;
+    ema_tire_params t, start;
+    truth_params(&t);
+    ema_tire_params_default(&start);
+    int n_pred = 0, n_cov = 0;
+    ema_tire_measured *exact = model_modes(&t, 1, 10, 0, NULL);
+    for (int s = 0; s < 10; s++) {
+        uint64_t rs = 0x243f6a8885a308d3ULL + 104729u * (uint64_t)s;
+        ema_tire_measured *m = model_modes(&t, 1, 10, 0.002, &rs);
+        ema_tire_fit_config cfg = ema_tire_fit_config_default();
+        cfg.ga.seed = (uint64_t)s + 1;
+        ema_tire_fit_result *r;
+        assert_int_equal(ema_tire_fit_identify(m, &start, &cfg, &r, NULL), EMA_OK);
+        for (size_t i = 0; i < m->n_modes; i++) {
+            if (r->used[i])
+                continue;
+            assert_true(isfinite(r->predicted_std_hz[i]) && r->predicted_std_hz[i] > 0);
+            n_pred++;
+            if (fabs(r->predicted_hz[i] - exact->modes[i].frequency_hz) <=
+                2.0 * r->predicted_std_hz[i])
+                n_cov++;
+        }
+        ema_tire_fit_result_free(r);
+        ema_tire_measured_free(m);
+    }
+    ema_tire_measured_free(exact);
+    assert_int_equal(n_pred, 120);
+    if (n_cov < 96)
+        fail_msg("2-sigma prediction intervals cover the truth in %d of %d cases", n_cov, n_pred);
+}
+
 static ema_tire_measured *measured_table(void)
 {
     char path[4096];
@@ -653,6 +688,7 @@ int main(void)
         cmocka_unit_test(test_lm_linear_closed_form),
         cmocka_unit_test(test_recover_known_parameters),
         cmocka_unit_test(test_standard_errors_cover_truth),
+        cmocka_unit_test(test_prediction_errors_cover_truth),
         cmocka_unit_test(test_measured_table),
         cmocka_unit_test(test_ga_reaches_multistart_optimum),
         cmocka_unit_test(test_classify_synthetic),

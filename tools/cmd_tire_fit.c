@@ -127,17 +127,17 @@ static void print_table(FILE *out, const ema_tire_measured *meas, const ema_tire
     }
     double pbr = r->params.pressure_pa * r->params.section_width_m * r->params.belt_radius_m;
     fprintf(out, "(p b R with the section width: %.6g N)\n\n", pbr);
-    fprintf(out, "%-5s %-18s %3s %12s %12s %9s %s\n", "order", "family", "n", "measured_hz",
-            "predicted_hz", "error_%", "fitted");
+    fprintf(out, "%-5s %-18s %3s %12s %12s %8s %9s %s\n", "order", "family", "n",
+            "measured_hz", "predicted_hz", "+-std_hz", "error_%", "fitted");
     int n_over = 0, n_cmp = 0;
     double worst = 0.0;
     size_t iw = 0;
     for (size_t i = 0; i < meas->n_modes; i++) {
         const ema_tire_measured_mode *m = &meas->modes[i];
         double e = r->error_pct[i];
-        fprintf(out, "%-5d %-18s %3d %12.3f %12.3f %9.2f %s\n", m->order,
-                ema_tire_family_name(m->family), m->n, m->frequency_hz, r->predicted_hz[i], e,
-                r->used[i] ? "yes" : "");
+        fprintf(out, "%-5d %-18s %3d %12.3f %12.3f %8.3f %9.2f %s\n", m->order,
+                ema_tire_family_name(m->family), m->n, m->frequency_hz, r->predicted_hz[i],
+                r->predicted_std_hz[i], e, r->used[i] ? "yes" : "");
         if (isfinite(e)) {
             n_cmp++;
             if (fabs(e) > 5.0)

@@ -1054,6 +1054,7 @@ void ema_tire_fit_result_free(ema_tire_fit_result *res)
     if (!res)
         return;
     free(res->predicted_hz);
+    free(res->predicted_std_hz);
     free(res->error_pct);
     free(res->used);
     free(res->history_best);
@@ -1076,6 +1077,33 @@ static ema_status check_config(const ema_tire_fit_config *cfg, ema_error *err)
         return ema_fail(err, EMA_EINVAL, "search_factor = %g: expected a finite number > 1",
                         cfg->search_factor);
     return EMA_OK;
+}
+
+/* Standard error of the model frequency of mode mm: sqrt(g^T C g), g the central-difference
+ * derivative of the frequency with respect to the log of each free parameter, C their
+ * covariance (p x p). NaN when C is not available. */
+static double predicted_std(const ema_tire_params *p, const ema_tire_fit_result *res,
+                            const ema_tire_measured_mode *mm, const double *cov, size_t np,
+                            double h)
+{
+    double g[EMA_TIRE_FIT_MAX_PAR];
+    for (size_t j = 0; j < np; j++) {
+        ema_tire_params q = *p;
+        int id = res->free_id[j];
+        double v = ema_tire_fit_param_get(p, id), fp[2], fm[2];
+        ema_tire_fit_param_set(&q, id, v * exp(h));
+        if (ema_tire_continuous(&q, mm->n, fp, NULL, NULL) != EMA_OK)
+            return NAN;
+        ema_tire_fit_param_set(&q, id, v * exp(-h));
+        if (ema_tire_continuous(&q, mm->n, fm, NULL, NULL) != EMA_OK)
+            return NAN;
+        g[j] = (fp[mm->family] - fm[mm->family]) / (2.0 * h);
+    }
+    double s = 0.0;
+    for (size_t j = 0; j < np; j++)
+        for (size_t l = 0; l < np; l++)
+            s += g[j] * cov[j + l * np] * g[l];
+    return s >= 0 ? sqrt(s) : NAN;
 }
 
 ema_status ema_tire_fit_identify(const ema_tire_measured *meas, const ema_tire_params *start,
@@ -1139,6 +1167,7 @@ ema_status ema_tire_fit_identify(const ema_tire_measured *meas, const ema_tire_p
     if (res) {
         res->predicted_hz = ema_calloc(nm ? nm : 1, sizeof(double));
         res->error_pct = ema_calloc(nm ? nm : 1, sizeof(double));
+        res->predicted_std_hz = ema_calloc(nm ? nm : 1, sizeof(double));
         res->used = ema_calloc(nm ? nm : 1, sizeof(int));
         if (n_hist > 0) {
             res->history_best = ema_calloc((size_t)n_hist, sizeof(double));
@@ -1146,6 +1175,7 @@ ema_status ema_tire_fit_identify(const ema_tire_measured *meas, const ema_tire_p
         }
     }
     if (!res || !c.fam || !c.wn || !c.f_meas || !c.r || !res->predicted_hz || !res->error_pct ||
+        !res->predicted_std_hz ||
         !res->used || (n_hist > 0 && (!res->history_best || !res->history_mean))) {
         st = ema_fail(err, EMA_ENOMEM, "identification: out of memory");
         goto done;
@@ -1233,12 +1263,15 @@ ema_status ema_tire_fit_identify(const ema_tire_measured *meas, const ema_tire_p
         const ema_tire_measured_mode *mm = &meas->modes[i];
         double f[2];
         res->predicted_hz[i] = NAN;
+        res->predicted_std_hz[i] = NAN;
         res->error_pct[i] = NAN;
         if ((mm->family != EMA_TIRE_FAMILY_SAME && mm->family != EMA_TIRE_FAMILY_OPPOSITE) ||
             mm->n < 0 || ema_tire_continuous(&res->params, mm->n, f, NULL, NULL) != EMA_OK)
             continue;
         res->predicted_hz[i] = f[mm->family];
         res->error_pct[i] = 100.0 * (f[mm->family] - mm->frequency_hz) / mm->frequency_hz;
+        res->predicted_std_hz[i] = predicted_std(&res->params, res, mm, lmr.covariance, p,
+                                                 cfg->lm.diff_step);
         if (res->used[i])
             obj += 1e-4 * res->error_pct[i] * res->error_pct[i];
     }

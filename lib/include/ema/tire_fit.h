@@ -265,6 +265,9 @@ typedef struct ema_tire_fit_result {
     size_t n_used;               /* modes fitted */
     size_t n_modes;              /* entries of the per-mode arrays (= measured table) */
     double *predicted_hz;        /* model frequency of each measured mode, Hz */
+    double *predicted_std_hz;    /* standard error of predicted_hz propagated from the
+                                    parameter covariance (g^T C g, g = df/dln(parameter)), Hz;
+                                    NaN if not available */
     double *error_pct;           /* 100 (predicted - measured) / measured, % */
     int *used;                   /* 1 where the mode was fitted */
     int n_history;               /* entries of the histories: generations + 1 (0 for LM only) */
