@@ -60,8 +60,10 @@ typedef struct ema_uff_58 {
     int ordinate_type;       /* record 7: EMA_UFF_REAL_SINGLE ... EMA_UFF_COMPLEX_DOUBLE */
     int even;                /* 1: even abscissa spacing, 0: uneven (x given) */
     size_t n;                /* number of values (even) or of (x, y) pairs (uneven), >= 1 */
-    double x0;               /* first abscissa value (even spacing), abscissa unit */
-    double dx;               /* abscissa increment (even spacing), abscissa unit, > 0 */
+    double x0;               /* first abscissa value (even spacing), abscissa unit. x0 and dx
+                                are as record 7 prints them (6 digits) unless ID lines
+                                "ema f0_hz=... df_hz=..." agree with them: then those values */
+    double dx;               /* abscissa increment (even spacing), abscissa unit */
     double z;                /* z-axis value */
     ema_uff_axis axis[4];    /* records 8-11: abscissa, ordinate numerator, denominator, z */
     double exp_window_tau_s; /* from an ID line "ema exp_window_tau_s=<value>", s; NaN if none */
@@ -80,7 +82,7 @@ typedef struct ema_uff_55 {
     int data_characteristic; /* 1 scalar, 2 3-DOF translation, 3 6-DOF translation + rotation */
     int specific_type;       /* 8 displacement, 11 velocity, 12 acceleration, ... */
     int data_type;           /* 2 real, 5 complex */
-    int n_per_node;          /* values per node (NDV), 1..6 */
+    int n_per_node;          /* values per node (NDV), 1..9 */
     int n_int;               /* record 7: number of integer values (at most 6 kept in ints) */
     int n_real;              /* number of real values in record 8 (at most 12 kept in reals) */
     int ints[6];             /* record 7 integers; for modes ints[0] load case, ints[1] mode number */
