@@ -382,6 +382,20 @@ static void fixture_modes_translation(void **state)
     ema_frf_set *s = NULL;
     ema_error err;
     assert_int_equal(ema_uff_read_frf_set(path, &s, &err), EMA_ENODATA);
+    ema_mode_set *ms = NULL;
+    assert_int_equal(ema_uff_read_modes(path, &ms, &err), EMA_OK);
+    assert_int_equal(ms->n_modes, 3);
+    assert_int_equal(ms->n_dof, 12);
+    assert_int_equal(ms->dof_node[11], 4);
+    assert_int_equal(ms->dof_dir[11], 3);
+    assert_close(ms->modes[2].frequency_hz, 13.0, 0, 0);
+    assert_close(ms->modes[2].damping_ratio, 0.0, 0, 0);
+    assert_close(creal(ms->modes[0].shape[11]), 7.24863e-01, 0, 0);
+    ema_mode_set_free(ms);
+    char other[1024];
+    assert_int_equal(ema_uff_read_modes(fixture(other, sizeof other, "binary8byte.uff"), &ms,
+                                        &err), EMA_ENODATA);
+    assert_null(ms);
 }
 
 static void fixture_modes_rotation(void **state)
@@ -1034,6 +1048,26 @@ static void modes_written_as_dataset_55(void **state)
         assert_close(d->values[2 * 1], 0, 0, 0);
     }
     ema_uff_file_free(f);
+    /* back into a mode set: DOFs by node, then direction; the -z DOF comes back as +z negated */
+    ema_mode_set *rs = NULL;
+    assert_int_equal(ema_uff_read_modes(path, &rs, &err), EMA_OK);
+    assert_int_equal(rs->n_modes, 3);
+    assert_int_equal(rs->n_dof, 5);
+    static const int rnode[5] = {4, 4, 9, 9, 2}, rdir[5] = {1, 3, 2, 3, 1}, from[5] = {0, 1, 2, 3, 4};
+    for (int j = 0; j < 5; j++) {
+        assert_int_equal(rs->dof_node[j], rnode[j]);
+        assert_int_equal(rs->dof_dir[j], rdir[j]);
+    }
+    for (int m = 0; m < 3; m++) {
+        assert_true(rs->modes[m].frequency_hz == ms->modes[m].frequency_hz);
+        assert_true(rs->modes[m].damping_ratio == ms->modes[m].damping_ratio);
+        for (int j = 0; j < 5; j++) {
+            double complex want = ms->modes[m].shape[from[j]] * (dirn[from[j]] < 0 ? -1 : 1);
+            assert_close(creal(rs->modes[m].shape[j]), creal(want), 5.01e-6, 0);
+            assert_close(cimag(rs->modes[m].shape[j]), cimag(want), 5.01e-6, 0);
+        }
+    }
+    ema_mode_set_free(rs);
     ms->modes[1].damping_ratio = NAN;
     assert_int_equal(ema_uff_write_modes(path, ms, &err), EMA_EINVAL);
     ms->modes[1].damping_ratio = 0.01;

@@ -1,6 +1,8 @@
 /* Universal File Format writer: datasets 58 and 58b from records or FRF sets, datasets 55 from
  * mode sets. Fields have exactly the widths the format defines, so that fixed-column readers
- * read them; the values ema needs at full precision go into ID lines as well (docs/uff.md). */
+ * read them; the values ema needs at full precision go into ID lines as well (docs/uff.md).
+ * Also the other direction at set level: FRF sets and mode sets from parsed datasets (the
+ * parsing itself is in uff.c). */
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
@@ -423,5 +425,261 @@ ema_status ema_uff_write_modes(const char *path, const ema_mode_set *set, ema_er
     st = ema_outfile_commit(&of, err);
     if (st)
         ema_outfile_abort(&of);
+    return st;
+}
+
+/* ---- FRF sets from datasets 58 --------------------------------------------------------------------------- */
+
+/* FRF type from the ordinate numerator (record 9): the specific data type, else the unit label. */
+static int frf_type_of(const ema_uff_58 *r, ema_frf_type *type)
+{
+    switch (r->axis[1].data_type) {
+    case 12: *type = EMA_FRF_ACCELERANCE; return 0;
+    case 11: *type = EMA_FRF_MOBILITY; return 0;
+    case 8: *type = EMA_FRF_RECEPTANCE; return 0;
+    default: break;
+    }
+    const char *u = r->axis[1].units;
+    const char *ms = strstr(u, "m/s");
+    if (ms) {
+        unsigned char c = (unsigned char)ms[3];
+        *type = (c == '^' || c == '2' || c == 0xb2 || c == 0xc2 || c == '*')
+                    ? EMA_FRF_ACCELERANCE : EMA_FRF_MOBILITY;
+        return 0;
+    }
+    if (strcmp(u, "m") == 0 || strcmp(u, "m/N") == 0) {
+        *type = EMA_FRF_RECEPTANCE;
+        return 0;
+    }
+    *type = EMA_FRF_ACCELERANCE;
+    return -1;
+}
+
+static int same_axis(const ema_uff_58 *a, const ema_uff_58 *b)
+{
+    return a->even && b->even && a->n == b->n && fabs(a->dx - b->dx) <= 1e-9 * fabs(a->dx) &&
+           fabs(a->x0 - b->x0) <= 1e-9 * fabs(a->dx);
+}
+
+ema_status ema_uff_frf_set_from_file(const char *name, const ema_uff_file *f, ema_frf_set **out,
+                                     ema_error *err)
+{
+    *out = NULL;
+    if (!name)
+        name = "(memory)";
+    size_t n_frf = 0, first = 0, first_no = 0;
+    for (size_t i = 0; i < f->n_58; i++)
+        if (f->d58[i].function_type == EMA_UFF_FN_FRF && !n_frf++)
+            first = i;
+    if (n_frf == 0)
+        return ema_fail(err, EMA_ENODATA, "%s: no FRF (dataset 58 with function type 4) in the "
+                        "file", name);
+    first_no = first + 1;
+    const ema_uff_58 *r0 = &f->d58[first];
+    if (!r0->even)
+        return ema_fail(err, EMA_EDIM, "%s: dataset 58 #%zu: uneven abscissa; an FRF set needs "
+                        "an evenly spaced frequency axis", name, first_no);
+    if (!(r0->dx > 0) || !(r0->x0 >= 0))
+        return ema_fail(err, EMA_EFORMAT, "%s: dataset 58 #%zu: frequency axis starts at %g Hz "
+                        "with spacing %g Hz: expected start >= 0 and spacing > 0", name,
+                        first_no, r0->x0, r0->dx);
+    ema_frf_type type0;
+    frf_type_of(r0, &type0);
+    double tau = NAN;
+    /* coherence matching, checked before allocating */
+    size_t *coh = ema_calloc(n_frf, sizeof *coh);
+    unsigned char *used = ema_calloc(f->n_58 ? f->n_58 : 1, 1);
+    if (!coh || !used) {
+        free(coh);
+        free(used);
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+    }
+    size_t k = 0, n_coh = 0;
+    ema_status st = EMA_OK;
+    for (size_t i = 0; i < f->n_58 && !st; i++) {
+        const ema_uff_58 *r = &f->d58[i];
+        if (r->function_type != EMA_UFF_FN_FRF)
+            continue;
+        if (!same_axis(r0, r)) {
+            st = ema_fail(err, EMA_EDIM, "%s: dataset 58 #%zu: frequency axis (%zu %s lines from "
+                          "%g Hz, %g Hz apart) differs from that of dataset 58 #%zu (%zu lines "
+                          "from %g Hz, %g Hz apart)", name, i + 1, r->n,
+                          r->even ? "even" : "uneven", r->x0, r->dx, first_no, r0->n, r0->x0,
+                          r0->dx);
+            break;
+        }
+        ema_frf_type ty;
+        frf_type_of(r, &ty);
+        if (ty != type0) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: dataset 58 #%zu: FRF of %s, dataset 58 #%zu "
+                          "of %s: one set holds one FRF type", name, i + 1, ema_frf_type_name(ty),
+                          first_no, ema_frf_type_name(type0));
+            break;
+        }
+        if (!isnan(r->exp_window_tau_s)) {
+            if (!isnan(tau) && tau != r->exp_window_tau_s) {
+                st = ema_fail(err, EMA_EFORMAT, "%s: dataset 58 #%zu: exp_window_tau_s=%g differs "
+                              "from %g of an earlier FRF", name, i + 1, r->exp_window_tau_s, tau);
+                break;
+            }
+            if (!(r->exp_window_tau_s >= 0) || !isfinite(r->exp_window_tau_s)) {
+                st = ema_fail(err, EMA_EFORMAT, "%s: dataset 58 #%zu: exp_window_tau_s=%g: "
+                              "expected >= 0", name, i + 1, r->exp_window_tau_s);
+                break;
+            }
+            tau = r->exp_window_tau_s;
+        }
+        coh[k] = SIZE_MAX;
+        for (size_t j = 0; j < f->n_58; j++) {
+            const ema_uff_58 *c = &f->d58[j];
+            if (c->function_type != EMA_UFF_FN_COHERENCE || used[j] ||
+                c->resp_node != r->resp_node || c->resp_dir != r->resp_dir ||
+                c->ref_node != r->ref_node || c->ref_dir != r->ref_dir)
+                continue;
+            if (!same_axis(r0, c)) {
+                st = ema_fail(err, EMA_EDIM, "%s: dataset 58 #%zu: coherence axis (%zu lines "
+                              "from %g Hz, %g Hz apart) differs from the FRF axis of dataset 58 "
+                              "#%zu", name, j + 1, c->n, c->x0, c->dx, first_no);
+                break;
+            }
+            used[j] = 1;
+            coh[k] = j;
+            n_coh++;
+            break;
+        }
+        k++;
+    }
+    ema_frf_set *s = NULL;
+    if (!st)
+        st = ema_frf_set_alloc(&s, r0->n, n_frf, n_coh == n_frf, err);
+    if (!st) {
+        s->f0_hz = r0->x0;
+        s->df_hz = r0->dx;
+        s->type = type0;
+        s->exp_window_tau_s = isnan(tau) ? 0.0 : tau;
+        k = 0;
+        for (size_t i = 0; i < f->n_58; i++) {
+            const ema_uff_58 *r = &f->d58[i];
+            if (r->function_type != EMA_UFF_FN_FRF)
+                continue;
+            int cplx = r->ordinate_type >= 5;
+            double complex *h = s->h + k * s->n_freq;
+            for (size_t l = 0; l < s->n_freq; l++)
+                h[l] = cplx ? r->y[2 * l] + I * r->y[2 * l + 1] : r->y[l];
+            s->resp_node[k] = r->resp_node;
+            s->resp_dir[k] = r->resp_dir;
+            s->ref_node[k] = r->ref_node;
+            s->ref_dir[k] = r->ref_dir;
+            if (s->coherence) {
+                const ema_uff_58 *c = &f->d58[coh[k]];
+                int cc = c->ordinate_type >= 5;
+                for (size_t l = 0; l < s->n_freq; l++)
+                    s->coherence[k * s->n_freq + l] = c->y[cc ? 2 * l : l];
+            }
+            k++;
+        }
+    }
+    free(coh);
+    free(used);
+    if (st) {
+        ema_frf_set_free(s);
+        return st;
+    }
+    *out = s;
+    return EMA_OK;
+}
+
+ema_status ema_uff_read_frf_set(const char *path, ema_frf_set **out, ema_error *err)
+{
+    *out = NULL;
+    ema_uff_file *f = NULL;
+    ema_status st = ema_uff_read(path, &f, err);
+    if (st)
+        return st;
+    st = ema_uff_frf_set_from_file(path, f, out, err);
+    ema_uff_file_free(f);
+    return st;
+}
+
+/* ---- mode sets from datasets 55 -------------------------------------------------------------------------- */
+
+ema_status ema_uff_mode_set_from_file(const char *name, const ema_uff_file *f, ema_mode_set **out,
+                                      ema_error *err)
+{
+    *out = NULL;
+    if (!name)
+        name = "(memory)";
+    if (f->n_55 == 0)
+        return ema_fail(err, EMA_ENODATA, "%s: no mode shape (dataset 55) in the file", name);
+    const ema_uff_55 *d0 = &f->d55[0];
+    size_t ndv = (size_t)d0->n_per_node, nslot = d0->n_nodes * ndv;
+    if (nslot == 0)
+        return ema_fail(err, EMA_ENODATA, "%s: dataset 55 #1 has no node", name);
+    for (size_t m = 0; m < f->n_55; m++) {
+        const ema_uff_55 *d = &f->d55[m];
+        if ((size_t)d->n_per_node != ndv || d->n_nodes != d0->n_nodes ||
+            memcmp(d->node, d0->node, d0->n_nodes * sizeof *d->node) != 0)
+            return ema_fail(err, EMA_EDIM, "%s: dataset 55 #%zu: nodes or values per node (%zu "
+                            "nodes x %d) differ from dataset 55 #1 (%zu x %zu)", name, m + 1,
+                            d->n_nodes, d->n_per_node, d0->n_nodes, ndv);
+        if (!isfinite(d->frequency_hz))
+            return ema_fail(err, EMA_EFORMAT, "%s: dataset 55 #%zu: analysis type %d gives no "
+                            "frequency", name, m + 1, d->analysis_type);
+    }
+    unsigned char *keep = ema_calloc(nslot, 1);
+    if (!keep)
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+    size_t n_dof = 0;
+    for (size_t k = 0; k < nslot; k++) {
+        for (size_t m = 0; m < f->n_55 && !keep[k]; m++) {
+            const ema_uff_55 *d = &f->d55[m];
+            keep[k] = d->data_type == 5 ? (d->values[2 * k] != 0 || d->values[2 * k + 1] != 0)
+                                        : d->values[k] != 0;
+        }
+        n_dof += keep[k];
+    }
+    if (n_dof == 0) {
+        free(keep);
+        return ema_fail(err, EMA_ENODATA, "%s: every mode shape value is zero", name);
+    }
+    ema_mode_set *s = NULL;
+    ema_status st = ema_mode_set_alloc(&s, f->n_55, n_dof, err);
+    if (st) {
+        free(keep);
+        return st;
+    }
+    ema_strlcpy(s->method, "uff", sizeof s->method);
+    size_t j = 0;
+    for (size_t k = 0; k < nslot; k++)
+        if (keep[k]) {
+            s->dof_node[j] = d0->node[k / ndv];
+            s->dof_dir[j] = ndv == 1 ? EMA_DIR_SCALAR : (int)(k % ndv) + 1;
+            j++;
+        }
+    for (size_t m = 0; m < f->n_55; m++) {
+        const ema_uff_55 *d = &f->d55[m];
+        ema_mode *md = &s->modes[m];
+        md->frequency_hz = d->frequency_hz;
+        md->damping_ratio = d->damping_ratio;
+        j = 0;
+        for (size_t k = 0; k < nslot; k++)
+            if (keep[k])
+                md->shape[j++] = d->data_type == 5 ? d->values[2 * k] + I * d->values[2 * k + 1]
+                                                   : d->values[k];
+    }
+    free(keep);
+    *out = s;
+    return EMA_OK;
+}
+
+ema_status ema_uff_read_modes(const char *path, ema_mode_set **out, ema_error *err)
+{
+    *out = NULL;
+    ema_uff_file *f = NULL;
+    ema_status st = ema_uff_read(path, &f, err);
+    if (st)
+        return st;
+    st = ema_uff_mode_set_from_file(path, f, out, err);
+    ema_uff_file_free(f);
     return st;
 }

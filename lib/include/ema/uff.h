@@ -178,6 +178,20 @@ EMA_API ema_status ema_uff_frf_set_from_file(const char *name, const ema_uff_fil
 EMA_API ema_status ema_uff_write_frf_set(const char *path, const ema_frf_set *set, int binary,
                                          ema_error *err);
 
+/* Build a mode set from the datasets 55 of a parsed file: one mode per dataset, in file order.
+ * Every dataset must have the same nodes in the same order and the same values per node (else
+ * EMA_EDIM naming the dataset). DOFs: each node with each direction slot (1..NDV, or scalar 0 when
+ * NDV is 1) that is non-zero in at least one mode; frequency_hz and damping_ratio as the records
+ * give them (EMA_EFORMAT when a dataset has no frequency), damping NaN if not given; method "uff".
+ * name: file name used in error details. out: the new set (ema_mode_set_free).
+ * Returns EMA_OK, EMA_ENODATA (no dataset 55), EMA_EDIM, EMA_EFORMAT, EMA_ENOMEM. */
+EMA_API ema_status ema_uff_mode_set_from_file(const char *name, const ema_uff_file *file,
+                                              ema_mode_set **out, ema_error *err);
+
+/* Read the datasets 55 of a UFF file into a mode set (ema_uff_read + ema_uff_mode_set_from_file).
+ * Returns as those, EMA_EIO when the file cannot be read. */
+EMA_API ema_status ema_uff_read_modes(const char *path, ema_mode_set **out, ema_error *err);
+
 /* Write a mode set as datasets 55 (complex modal, one per mode). Atomic.
  * Returns EMA_OK, EMA_EIO, EMA_EINVAL. */
 EMA_API ema_status ema_uff_write_modes(const char *path, const ema_mode_set *set, ema_error *err);
