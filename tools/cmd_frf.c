@@ -72,18 +72,29 @@ static int write_csv(const char *dir, const ema_frf_set *set)
 
 static void print_table(const ema_campaign *c, const ema_frf_report *rep)
 {
-    printf("%-28s %5s %6s %8s  %-8s %s\n", "recording", "found", "accept", "rejected",
-           "min coh", "reasons");
+    size_t nr = c->n_channels - 1 < 16 ? c->n_channels - 1 : 16;
+    printf("%-24s %5s %6s %8s ", "recording", "found", "accept", "rejected");
+    for (size_t i = 0, j = 0; i < c->n_channels && j < nr; i++) {
+        if (i == c->force_index)
+            continue;
+        const ema_point *p = ema_campaign_point(c, c->channels[i].node);
+        char head[40];
+        snprintf(head, sizeof head, "coh %s", p && p->label[0] ? p->label : "?");
+        printf(" %-8.8s", head);
+        j++;
+    }
+    printf("  rejections\n");
     for (size_t i = 0; i < rep->n_recordings; i++) {
         const ema_frf_recording_report *r = &rep->recordings[i];
-        char coh[16];
-        if (isnan(r->min_coherence))
-            snprintf(coh, sizeof coh, "-");
-        else
-            snprintf(coh, sizeof coh, "%.4f", r->min_coherence);
-        printf("%-28s %5zu %6zu %8zu  %-8s", c->recordings[i].file_given, r->n_found,
-               r->n_accepted, r->n_found - r->n_accepted, coh);
-        const char *sep = " ";
+        printf("%-24s %5zu %6zu %8zu ", c->recordings[i].file_given, r->n_found, r->n_accepted,
+               r->n_found - r->n_accepted);
+        for (size_t j = 0; j < nr; j++) {
+            if (isnan(r->min_coherence_resp[j]))
+                printf(" %-8s", "-");
+            else
+                printf(" %-8.4f", r->min_coherence_resp[j]);
+        }
+        const char *sep = "  ";
         for (size_t h = 0; h < r->n_hits; h++)
             if (r->hits[h].verdict != EMA_HIT_OK) {
                 printf("%shit %zu: %s", sep, h + 1, r->hits[h].reason);
@@ -91,14 +102,15 @@ static void print_table(const ema_campaign *c, const ema_frf_report *rep)
             }
         printf("\n");
     }
-    printf("sample rate %g Hz, block %.4f s, line spacing %.6g Hz, force window %.4f s, "
-           "exponential window tau %s\n",
-           rep->fs_hz, rep->block_s, rep->df_hz, rep->force_window_s,
-           rep->exp_tau_s > 0 ? "" : "none");
+    printf("coh X: smallest coherence in the band of the averaged FRFs at response X\n");
+    printf("sample rate %g Hz, block %.4f s, line spacing %.6g Hz, force window %.4f s\n",
+           rep->fs_hz, rep->block_s, rep->df_hz, rep->force_window_s);
     if (rep->exp_tau_s > 0)
         printf("exponential window time constant %.6g s (added damping ratio 1/(tau*omega), "
-               "removed by ema modes)\n",
+               "recorded in the UFF header and removed by ema modes)\n",
                rep->exp_tau_s);
+    else
+        printf("no exponential window\n");
 }
 
 int cmd_frf(int argc, char **argv)
@@ -177,12 +189,8 @@ int cmd_frf(int argc, char **argv)
     }
     if (csv && (rc = write_csv(csv, set)))
         goto done;
-    if (!quiet) {
-        FILE *saved = stdout;
-        (void)saved;
-        if (strcmp(out, "-") != 0)
-            print_table(camp, rep);
-    }
+    if (!quiet && strcmp(out, "-") != 0)
+        print_table(camp, rep);
 done:
     ema_frf_set_free(set);
     ema_frf_report_free(rep);

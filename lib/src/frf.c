@@ -224,7 +224,14 @@ ema_status ema_frf_estimator_push(ema_frf_estimator *e, const double *force,
             for (size_t k = n - tail; k < n; k++)
                 s2 += (x[k] * e->we[k]) * (x[k] * e->we[k]);
             double rms = sqrt(s2 / (double)tail);
-            if (peak > 0 && rms > e->cfg.decay_limit * peak) {
+            /* a tail at the level of the noise before the hit has decayed: this keeps channels
+             * that see only sensor noise (a fixed rim) */
+            double noise = 0;
+            size_t np = e->cfg.noise_frames < n ? e->cfg.noise_frames : 0;
+            for (size_t k = 0; k < np; k++)
+                noise += x[k] * x[k];
+            noise = np >= 8 ? sqrt(noise / (double)np) : 0.0;
+            if (peak > 0 && rms > e->cfg.decay_limit * peak && rms > 3.0 * noise) {
                 set_verdict(hit, EMA_HIT_NOT_DECAYED,
                             "response %zu not decayed by the block end: last 5 %% at %.1f %% of "
                             "its peak (limit %.1f %%)",
@@ -659,6 +666,7 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
         x.cfg.exp_tau_s = ema_window_exp_tau((double)bl / fs, p->exp_window_end);
         x.cfg.diff_order = x.diff_order;
         x.cfg.decay_limit = p->decay_limit;
+        x.cfg.noise_frames = pre > 16 ? pre - 16 : 0;
         x.cfg.pulse_drop_db = p->pulse_drop_db;
         /* the pulse check looks at the analysis band even with full_band */
         rep->fs_hz = fs;
@@ -747,15 +755,20 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
         /* smallest coherence in the band of the averaged FRFs each recording contributes to */
         for (size_t i = 0; i < c->n_recordings; i++) {
             size_t g = x.rec_group[i];
+            int enough = ema_frf_estimator_count(x.group[g]) >= 2;
             double m = INFINITY;
-            for (size_t j = 0; j < x.n_resp; j++)
+            for (size_t j = 0; j < x.n_resp; j++) {
+                double mj = INFINITY;
                 for (size_t k = 0; k < nl; k++) {
                     double f = set->f0_hz + (double)k * set->df_hz;
                     if (f > 0 && f >= p->band_lo_hz && (p->band_hi_hz <= 0 || f <= p->band_hi_hz))
-                        m = fmin(m, set->coherence[k + (g * x.n_resp + j) * nl]);
+                        mj = fmin(mj, set->coherence[k + (g * x.n_resp + j) * nl]);
                 }
-            rep->recordings[i].min_coherence =
-                ema_frf_estimator_count(x.group[g]) >= 2 && isfinite(m) ? m : NAN;
+                if (j < 16)
+                    rep->recordings[i].min_coherence_resp[j] = enough && isfinite(mj) ? mj : NAN;
+                m = fmin(m, mj);
+            }
+            rep->recordings[i].min_coherence = enough && isfinite(m) ? m : NAN;
         }
         if ((st = ema_frf_set_set_points(set, c->points, c->n_points, err))) {
             ema_frf_set_free(set);

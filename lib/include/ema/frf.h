@@ -23,7 +23,10 @@ typedef struct ema_frf_config {
     const int *diff_order;   /* n_resp entries: power of (i omega) that turns each response into
                                 the FRF's quantity (acceleration -> accelerance 0, -> mobility -1,
                                 -> receptance -2; velocity -> accelerance +1 ...); NULL = all 0 */
-    double decay_limit;      /* see ema_processing; 0 disables the check */
+    double decay_limit;      /* see ema_processing; 0 disables the check. A response whose tail
+                                is within 3 times the RMS of its first noise_frames frames (the
+                                noise before the hit) counts as decayed. */
+    size_t noise_frames;     /* frames at the block start that hold only noise; 0 = none */
     double pulse_drop_db;    /* see ema_processing; 0 disables the check */
 } ema_frf_config;
 
@@ -76,6 +79,7 @@ typedef struct ema_frf_recording_report {
     size_t n_accepted;         /* hits accepted */
     double min_coherence;      /* smallest coherence in the band of the averaged FRFs of this
                                   recording's excitation node (NaN with fewer than two hits) */
+    double min_coherence_resp[16]; /* the same per response channel (the first 16) */
     size_t n_hits;             /* entries in hits (at most 64 are kept) */
     ema_hit hits[64];
 } ema_frf_recording_report;
