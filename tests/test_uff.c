@@ -1078,6 +1078,61 @@ static void modes_written_as_dataset_55(void **state)
     remove(dir);
 }
 
+/* The measured roving-hammer accelerances: written as UFF (both variants) and read back; the CSV
+ * text is the reference. */
+static void measured_frfs_round_trip(void **state)
+{
+    (void)state;
+    ema_frf_set *s = NULL;
+    assert_int_equal(ema_frf_set_alloc(&s, 1001, 3, 0, NULL), EMA_OK);
+    s->f0_hz = 0;
+    s->df_hz = 1;
+    s->type = EMA_FRF_ACCELERANCE;
+    for (int k = 0; k < 3; k++) {
+        char rel[128], path[1024], line[256];
+        snprintf(rel, sizeof rel, "frf-roving3/accelerance_ref%d_rsp1.csv", k + 1);
+        FILE *fp = fopen(ema_test_data(path, sizeof path, rel), "r");
+        assert_non_null(fp);
+        assert_non_null(fgets(line, sizeof line, fp));
+        for (int l = 0; l < 1001; l++) {
+            double f, re, im;
+            assert_non_null(fgets(line, sizeof line, fp));
+            assert_int_equal(sscanf(line, "%lf,%lf,%lf", &f, &re, &im), 3);
+            assert_close(f, l, 0, 0);
+            s->h[(size_t)k * 1001 + (size_t)l] = re + I * im;
+        }
+        fclose(fp);
+        s->resp_node[k] = 1, s->resp_dir[k] = 3, s->ref_node[k] = k + 1, s->ref_dir[k] = 3;
+    }
+    char dir[256], path[512];
+    assert_non_null(ema_test_tmpdir(dir, sizeof dir));
+    snprintf(path, sizeof path, "%s/measured.uff", dir);
+    for (int binary = 0; binary < 2; binary++) {
+        ema_error err;
+        assert_int_equal(ema_uff_write_frf_set(path, s, binary, &err), EMA_OK);
+        ema_frf_set *r = NULL;
+        assert_int_equal(ema_uff_read_frf_set(path, &r, &err), EMA_OK);
+        assert_int_equal(r->n_frf, 3);
+        assert_int_equal(r->n_freq, 1001);
+        assert_int_equal(r->type, EMA_FRF_ACCELERANCE);
+        assert_int_equal(r->ref_node[2], 3);
+        for (size_t i = 0; i < 3 * 1001; i++) {
+            assert_close(creal(r->h[i]), creal(s->h[i]), binary ? 0 : 5.01e-13, 0);
+            assert_close(cimag(r->h[i]), cimag(s->h[i]), binary ? 0 : 5.01e-13, 0);
+        }
+        /* the driving point's largest magnitude stays at its first resonance line */
+        size_t at = 100;
+        for (size_t l = 101; l < 200; l++)
+            if (cabs(r->h[l]) > cabs(r->h[at]))
+                at = l;
+        assert_true(at >= 138 && at <= 146);
+        ema_frf_set_free(r);
+    }
+    ema_frf_set_free(s);
+    remove(path);
+    remove(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1103,6 +1158,7 @@ int main(void)
         cmocka_unit_test(records_round_trip_every_layout),
         cmocka_unit_test(frf_set_axes_must_agree),
         cmocka_unit_test(modes_written_as_dataset_55),
+        cmocka_unit_test(measured_frfs_round_trip),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
