@@ -571,6 +571,42 @@ static void test_classify_synthetic(void **state)
     ema_mode_set_free(s);
 }
 
+/* The FD model labels its own modes (family from the sign of the tread/sidewall coupling, n from
+ * its construction): the classification from the shapes alone finds the same labels. */
+static void test_classify_model_modes(void **state)
+{
+    (void)state;
+    ema_tire_params p;
+    ema_tire_params_default(&p);
+    ema_mode_set *s;
+    assert_int_equal(ema_tire_modes(&p, 34, EMA_TIRE_SOLVER_DFT, 10, &s, NULL), EMA_OK);
+    assert_true(s->n_modes >= 40);
+    for (size_t k = 0; k < s->n_modes; k++) {
+        ema_tire_classification c;
+        ema_tire_family want;
+        assert_int_equal(ema_tire_family_parse(s->modes[k].family, &want), 0);
+        assert_int_equal(ema_tire_mode_classify(s, k, 0, &c, NULL), EMA_OK);
+        assert_int_equal(c.n, s->modes[k].n);
+        assert_int_equal(c.family, want);
+        assert_true(c.harmonic_fraction > 0.999);
+        s->modes[k].family[0] = '\0'; /* the table below must come from the shapes */
+        s->modes[k].n = -1;
+    }
+    ema_tire_measured *m;
+    assert_int_equal(ema_tire_measured_from_modes(s, &m, NULL), EMA_OK);
+    assert_int_equal(m->n_modes, s->n_modes);
+    /* each classified mode has the frequency of the FD spectrum at its (family, n) */
+    double fs[18], fo[18];
+    assert_int_equal(ema_tire_fd_spectrum(&p, 34, fs, fo, NULL), EMA_OK);
+    for (size_t i = 0; i < m->n_modes; i++) {
+        const ema_tire_measured_mode *mm = &m->modes[i];
+        assert_close(mm->frequency_hz, mm->family == EMA_TIRE_FAMILY_SAME ? fs[mm->n] : fo[mm->n],
+                     1e-9, 0);
+    }
+    ema_tire_measured_free(m);
+    ema_mode_set_free(s);
+}
+
 /* ---- bad input ---- */
 
 static void write_file(const char *path, const char *text)
@@ -692,6 +728,7 @@ int main(void)
         cmocka_unit_test(test_measured_table),
         cmocka_unit_test(test_ga_reaches_multistart_optimum),
         cmocka_unit_test(test_classify_synthetic),
+        cmocka_unit_test(test_classify_model_modes),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
