@@ -43,6 +43,7 @@ cli_tests = {
   'cli-modes': [['cli'], 300],
   'cli-mac': [['cli'], 120],
   'cli-tire': [['cli'], 600],
+  'cli-tire-fit': [['cli'], 120],
   'chain-tire': [['chain'], 900],
   'cli-diagnose': [['chain'], 900],
   'cli-report': [['cli'], 900],
