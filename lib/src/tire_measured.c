@@ -1,0 +1,443 @@
+/* Measured-mode tables for the tire model identification: the CSV table, ema-modes-1 files and
+ * the classification of mode shapes into (family, wavenumber) (docs/tire-fit.md). */
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ema/tire_fit.h"
+#include "internal.h"
+
+/* ---- measured modes ---- */
+
+static const char *const family_names[] = {"same-direction", "opposite-direction"};
+
+const char *ema_tire_family_name(ema_tire_family family)
+{
+    if (family == EMA_TIRE_FAMILY_SAME || family == EMA_TIRE_FAMILY_OPPOSITE)
+        return family_names[family];
+    return "unknown";
+}
+
+int ema_tire_family_parse(const char *name, ema_tire_family *family)
+{
+    if (!name)
+        return -1;
+    if (strcmp(name, "same-direction") == 0 || strcmp(name, "same") == 0) {
+        *family = EMA_TIRE_FAMILY_SAME;
+        return 0;
+    }
+    if (strcmp(name, "opposite-direction") == 0 || strcmp(name, "opposite") == 0) {
+        *family = EMA_TIRE_FAMILY_OPPOSITE;
+        return 0;
+    }
+    return -1;
+}
+
+ema_status ema_tire_measured_alloc(ema_tire_measured **out, size_t n_modes, ema_error *err)
+{
+    *out = NULL;
+    ema_tire_measured *m = ema_calloc(1, sizeof *m);
+    if (!m)
+        return ema_fail(err, EMA_ENOMEM, "measured modes: out of memory");
+    if (n_modes) {
+        m->modes = ema_calloc(n_modes, sizeof *m->modes);
+        if (!m->modes) {
+            free(m);
+            return ema_fail(err, EMA_ENOMEM, "measured modes: out of memory");
+        }
+    }
+    m->n_modes = n_modes;
+    for (size_t i = 0; i < n_modes; i++) {
+        m->modes[i].order = (int)i + 1;
+        m->modes[i].family = EMA_TIRE_FAMILY_UNKNOWN;
+        m->modes[i].n = -1;
+        m->modes[i].damping_ratio = NAN;
+    }
+    *out = m;
+    return EMA_OK;
+}
+
+void ema_tire_measured_free(ema_tire_measured *m)
+{
+    if (!m)
+        return;
+    free(m->modes);
+    free(m);
+}
+
+/* Trim blanks and one pair of double quotes, in place. */
+static char *trim(char *s)
+{
+    while (isspace((unsigned char)*s))
+        s++;
+    size_t n = strlen(s);
+    while (n && isspace((unsigned char)s[n - 1]))
+        s[--n] = '\0';
+    if (n >= 2 && s[0] == '"' && s[n - 1] == '"') {
+        s[n - 1] = '\0';
+        s++;
+    }
+    return s;
+}
+
+#define CSV_MAX_FIELDS 32
+
+static int split_csv(char *line, char **fields)
+{
+    int n = 0;
+    char *p = line;
+    for (;;) {
+        char *c = strchr(p, ',');
+        if (n >= CSV_MAX_FIELDS)
+            return -1;
+        if (c)
+            *c = '\0';
+        fields[n++] = trim(p);
+        if (!c)
+            break;
+        p = c + 1;
+    }
+    return n;
+}
+
+static int parse_double(const char *s, double *v)
+{
+    char *end;
+    errno = 0;
+    if (!*s)
+        return -1;
+    *v = strtod(s, &end);
+    return (*end || errno || !isfinite(*v)) ? -1 : 0;
+}
+
+static int parse_int(const char *s, long *v)
+{
+    char *end;
+    errno = 0;
+    if (!*s)
+        return -1;
+    *v = strtol(s, &end, 10);
+    return (*end || errno) ? -1 : 0;
+}
+
+static ema_status read_csv(FILE *fp, const char *path, ema_tire_measured **out, ema_error *err)
+{
+    enum { C_ORDER, C_FAMILY, C_SECTIONS, C_FREQ, C_DAMP, C_N };
+    static const char *const names[C_N] = {"order", "family", "sections", "frequency_hz",
+                                           "damping_pct"};
+    int col[C_N] = {-1, -1, -1, -1, -1};
+    int n_cols = 0;
+    char line[4096];
+    char *fields[CSV_MAX_FIELDS];
+    long lineno = 0;
+    size_t cap = 0, n = 0;
+    ema_tire_measured_mode *rows = NULL;
+    ema_status st = EMA_OK;
+    int have_header = 0;
+    while (fgets(line, sizeof line, fp)) {
+        lineno++;
+        size_t len = strlen(line);
+        if (len == sizeof line - 1 && line[len - 1] != '\n' && !feof(fp)) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: longer than %zu characters", path,
+                          lineno, sizeof line - 2);
+            goto fail;
+        }
+        char *t = trim(line);
+        if (!*t || *t == '#')
+            continue;
+        int nf = split_csv(t, fields);
+        if (nf < 0) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: more than %d fields", path, lineno,
+                          CSV_MAX_FIELDS);
+            goto fail;
+        }
+        if (!have_header) {
+            for (int i = 0; i < nf; i++)
+                for (int c = 0; c < C_N; c++)
+                    if (strcmp(fields[i], names[c]) == 0) {
+                        if (col[c] >= 0) {
+                            st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: column %s appears "
+                                          "twice", path, lineno, names[c]);
+                            goto fail;
+                        }
+                        col[c] = i;
+                    }
+            if (col[C_FAMILY] < 0 || col[C_SECTIONS] < 0 || col[C_FREQ] < 0) {
+                st = ema_fail(err, EMA_EFORMAT,
+                              "%s: line %ld: header: expected the columns family, sections and "
+                              "frequency_hz (optionally order, damping_pct)", path, lineno);
+                goto fail;
+            }
+            n_cols = nf;
+            have_header = 1;
+            continue;
+        }
+        if (nf != n_cols) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: %d fields: expected %d as in the "
+                          "header", path, lineno, nf, n_cols);
+            goto fail;
+        }
+        ema_tire_measured_mode m;
+        m.order = (int)n + 1;
+        m.damping_ratio = NAN;
+        const char *fs = fields[col[C_FAMILY]];
+        if (ema_tire_family_parse(fs, &m.family) != 0) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: family \"%s\": expected "
+                          "same-direction or opposite-direction", path, lineno, fs);
+            goto fail;
+        }
+        long iv;
+        const char *ss = fields[col[C_SECTIONS]];
+        if (parse_int(ss, &iv) != 0 || iv < 0 || iv > EMA_TIRE_MAX_N) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: sections \"%s\": expected an integer "
+                          "0..%d", path, lineno, ss, EMA_TIRE_MAX_N);
+            goto fail;
+        }
+        m.n = (int)iv;
+        const char *fq = fields[col[C_FREQ]];
+        if (parse_double(fq, &m.frequency_hz) != 0 || !(m.frequency_hz > 0)) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: frequency_hz \"%s\": expected a number "
+                          "> 0", path, lineno, fq);
+            goto fail;
+        }
+        if (col[C_DAMP] >= 0 && fields[col[C_DAMP]][0]) {
+            double d;
+            const char *ds = fields[col[C_DAMP]];
+            if (parse_double(ds, &d) != 0 || d < 0 || d >= 100) {
+                st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: damping_pct \"%s\": expected a "
+                              "number in [0, 100) or empty", path, lineno, ds);
+                goto fail;
+            }
+            m.damping_ratio = d / 100.0;
+        }
+        if (col[C_ORDER] >= 0) {
+            const char *os = fields[col[C_ORDER]];
+            if (parse_int(os, &iv) != 0 || iv < 1 || iv > 1000000) {
+                st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: order \"%s\": expected an integer "
+                              ">= 1", path, lineno, os);
+                goto fail;
+            }
+            m.order = (int)iv;
+        }
+        if (n == cap) {
+            size_t nc = cap ? 2 * cap : 32;
+            ema_tire_measured_mode *nr = realloc(rows, nc * sizeof *nr);
+            if (!nr) {
+                st = ema_fail(err, EMA_ENOMEM, "%s: out of memory", path);
+                goto fail;
+            }
+            rows = nr, cap = nc;
+        }
+        rows[n++] = m;
+    }
+    if (ferror(fp)) {
+        st = ema_fail(err, EMA_EIO, "%s: read error", path);
+        goto fail;
+    }
+    if (!have_header) {
+        st = ema_fail(err, EMA_ENODATA, "%s: empty: expected a header line and mode rows", path);
+        goto fail;
+    }
+    if (n == 0) {
+        st = ema_fail(err, EMA_ENODATA, "%s: no mode rows after the header", path);
+        goto fail;
+    }
+    ema_tire_measured *tab;
+    if ((st = ema_tire_measured_alloc(&tab, n, err)))
+        goto fail;
+    memcpy(tab->modes, rows, n * sizeof *rows);
+    free(rows);
+    *out = tab;
+    return EMA_OK;
+fail:
+    free(rows);
+    return st;
+}
+
+ema_status ema_tire_measured_read(const char *path, ema_tire_measured **out, ema_error *err)
+{
+    *out = NULL;
+    if (!path)
+        return ema_fail(err, EMA_EINVAL, "measured modes: NULL path");
+    int is_stdin = strcmp(path, "-") == 0;
+    FILE *fp = is_stdin ? stdin : fopen(path, "rb");
+    if (!fp)
+        return ema_fail(err, EMA_EIO, "%s: cannot open: %s", path, strerror(errno));
+    int c;
+    do
+        c = getc(fp);
+    while (c != EOF && isspace(c));
+    if (c != EOF)
+        ungetc(c, fp);
+    ema_status st;
+    if (c == '{') {
+        if (is_stdin)
+            return ema_fail(err, EMA_EINVAL, "-: an ema-modes-1 file must be given by name");
+        fclose(fp);
+        ema_mode_set *set;
+        if ((st = ema_modes_read(path, &set, err)))
+            return st;
+        st = ema_tire_measured_from_modes(set, out, err);
+        ema_mode_set_free(set);
+        if (st)
+            ema_error_prefix(err, "%s", path);
+        return st;
+    }
+    st = read_csv(fp, path, out, err);
+    if (!is_stdin)
+        fclose(fp);
+    return st;
+}
+
+/* ---- classification of mode shapes ---- */
+
+typedef struct shape_dof {
+    double complex u;  /* shape coefficient with the direction sign applied (+radial) */
+    double theta;      /* angle, rad */
+} shape_dof;
+
+ema_status ema_tire_mode_classify(const ema_mode_set *set, size_t k, int n_max,
+                                  ema_tire_classification *out, ema_error *err)
+{
+    ema_tire_classification c = {EMA_TIRE_FAMILY_UNKNOWN, -1, 0.0, NAN, 0, 0};
+    if (out)
+        *out = c;
+    if (!set || !out)
+        return ema_fail(err, EMA_EINVAL, "classification: NULL argument");
+    if (k >= set->n_modes)
+        return ema_fail(err, EMA_EINVAL, "classification: mode %zu: the set has %zu modes", k,
+                        set->n_modes);
+    const ema_mode *mode = &set->modes[k];
+    shape_dof *tr = ema_calloc(set->n_dof, sizeof *tr), *sw = ema_calloc(set->n_dof, sizeof *sw);
+    if (!tr || !sw) {
+        free(tr), free(sw);
+        return ema_fail(err, EMA_ENOMEM, "classification: out of memory");
+    }
+    int nt = 0, ns = 0;
+    double complex z = 0.0;
+    for (size_t j = 0; j < set->n_dof; j++) {
+        int dir = set->dof_dir[j];
+        if (dir != EMA_DIR_RADIAL && dir != -EMA_DIR_RADIAL)
+            continue;
+        const ema_point *pt = ema_mode_set_point(set, set->dof_node[j]);
+        if (!pt || !isfinite(pt->angle_deg))
+            continue;
+        double complex u = mode->shape[j] * (dir > 0 ? 1.0 : -1.0);
+        shape_dof d = {u, pt->angle_deg * (M_PI / 180.0)};
+        if (strcmp(pt->part, "tread") == 0)
+            tr[nt++] = d;
+        else if (strcmp(pt->part, "sidewall") == 0)
+            sw[ns++] = d;
+        else
+            continue;
+        z += u * u;
+    }
+    c.n_tread = nt;
+    c.n_sidewall = ns;
+    ema_status st = EMA_OK;
+    if (nt < 3) {
+        st = ema_fail(err, EMA_ENODATA, "mode %d: %d tread radial DOFs with an angle: expected at "
+                      "least 3", mode->index, nt);
+        goto done;
+    }
+    /* the most real form: rotate by half the phase of sum u^2 */
+    double complex rot = cexp(-0.5 * I * carg(z));
+    double energy = 0.0;
+    for (int j = 0; j < nt; j++) {
+        tr[j].u = creal(tr[j].u * rot);
+        energy += creal(tr[j].u) * creal(tr[j].u);
+    }
+    for (int j = 0; j < ns; j++)
+        sw[j].u = creal(sw[j].u * rot);
+    if (!(energy > 0)) {
+        st = ema_fail(err, EMA_ENODATA, "mode %d: zero shape at the tread", mode->index);
+        goto done;
+    }
+    int lim = (nt - 1) / 2;
+    if (n_max <= 0 || n_max > lim)
+        n_max = lim;
+    if (n_max > EMA_TIRE_MAX_N)
+        n_max = EMA_TIRE_MAX_N;
+    /* DFT over the tread angles; energy share of harmonic n of a real signal:
+     * n = 0: |c0|^2 / (N sum w^2); n > 0: 2 |cn|^2 / (N sum w^2) */
+    double best = -1.0;
+    double complex cbest = 0.0;
+    for (int n = 0; n <= n_max; n++) {
+        double complex cn = 0.0;
+        for (int j = 0; j < nt; j++)
+            cn += creal(tr[j].u) * cexp(-I * (double)n * tr[j].theta);
+        double share = (n == 0 ? 1.0 : 2.0) * creal(cn * conj(cn)) / ((double)nt * energy);
+        if (share > best) {
+            best = share;
+            c.n = n;
+            cbest = cn;
+        }
+    }
+    c.harmonic_fraction = best > 1.0 ? 1.0 : best;
+    /* tread harmonic at the sidewall angles, and the least-squares sidewall/tread ratio */
+    double amp = (c.n == 0 ? 1.0 : 2.0) * cabs(cbest) / nt, sww = 0.0, swv = 0.0;
+    for (int j = 0; j < ns; j++) {
+        double w = (c.n == 0 ? 1.0 : 2.0) * creal(cbest * cexp(I * (double)c.n * sw[j].theta)) / nt;
+        sww += w * w;
+        swv += w * creal(sw[j].u);
+    }
+    if (ns > 0 && sww > 0.01 * ns * amp * amp) {
+        c.sidewall_ratio = swv / sww;
+        c.family = c.sidewall_ratio > 0 ? EMA_TIRE_FAMILY_SAME : EMA_TIRE_FAMILY_OPPOSITE;
+    }
+done:
+    *out = c;
+    free(tr), free(sw);
+    return st;
+}
+
+ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measured **out,
+                                        ema_error *err)
+{
+    *out = NULL;
+    if (!set)
+        return ema_fail(err, EMA_EINVAL, "measured modes: NULL mode set");
+    ema_tire_measured *tab;
+    ema_status st = ema_tire_measured_alloc(&tab, set->n_modes, err);
+    if (st)
+        return st;
+    size_t n = 0;
+    for (size_t k = 0; k < set->n_modes; k++) {
+        const ema_mode *mo = &set->modes[k];
+        if (!(isfinite(mo->frequency_hz) && mo->frequency_hz > 0))
+            continue;
+        ema_tire_classification c;
+        ema_tire_family fam = EMA_TIRE_FAMILY_UNKNOWN;
+        int wn = -1;
+        if (ema_tire_mode_classify(set, k, 0, &c, NULL) == EMA_OK &&
+            c.family != EMA_TIRE_FAMILY_UNKNOWN && c.n >= 0) {
+            fam = c.family;
+            wn = c.n;
+        } else if (mo->n >= 0 && ema_tire_family_parse(mo->family, &fam) == 0) {
+            wn = mo->n;
+        }
+        if (fam == EMA_TIRE_FAMILY_UNKNOWN || wn < 0 || wn > EMA_TIRE_MAX_N)
+            continue;
+        ema_tire_measured_mode *m = &tab->modes[n++];
+        m->order = mo->index;
+        m->family = fam;
+        m->n = wn;
+        m->frequency_hz = mo->frequency_hz;
+        m->damping_ratio = isfinite(mo->damping_ratio) && mo->damping_ratio >= 0 &&
+                                   mo->damping_ratio < 1
+                               ? mo->damping_ratio
+                               : NAN;
+    }
+    tab->n_modes = n;
+    if (n == 0) {
+        ema_tire_measured_free(tab);
+        return ema_fail(err, EMA_ENODATA,
+                        "none of the %zu modes could be classified into a family and a wavenumber "
+                        "(tread and sidewall radial DOFs with angles are needed)", set->n_modes);
+    }
+    *out = tab;
+    return EMA_OK;
+}
