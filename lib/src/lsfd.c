@@ -159,7 +159,7 @@ ema_status ema_modal_modes(const ema_frf_set *set, const ema_lsfd_result *fit, c
                 break;
         n_resp += j == i;
     }
-    int by_ref = n_ref > 1 && n_resp == 1; /* roving hammer: DOFs are the references */
+    int by_ref = n_ref > n_resp; /* roving hammer: DOFs are the references */
     /* The reference (or, by reciprocity, the response) the shape is read along: with a driving
      * point first, else the one with the most FRFs. */
     int fix_node = 0, fix_dir = 0;
@@ -183,9 +183,10 @@ ema_status ema_modal_modes(const ema_frf_set *set, const ema_lsfd_result *fit, c
             fix_node = fn, fix_dir = fd, best_count = count, best_dp = dp;
     }
     size_t *frf_of = ema_calloc(nf, sizeof *frf_of);
+    unsigned char *flip = ema_calloc(nf, 1); /* DOF j is on the other side of FRF frf_of[j] */
     fidx *ord = ema_calloc(fit->n_modes ? fit->n_modes : 1, sizeof *ord);
-    if (!frf_of || !ord) {
-        free(frf_of), free(ord);
+    if (!frf_of || !ord || !flip) {
+        free(frf_of), free(ord), free(flip);
         return ema_fail(err, EMA_ENOMEM, "mode set: out of memory");
     }
     size_t n_dof = 0, dp_frf = SIZE_MAX;
@@ -210,10 +211,34 @@ ema_status ema_modal_modes(const ema_frf_set *set, const ema_lsfd_result *fit, c
         if (set->resp_node[i] == set->ref_node[i] && set->resp_dir[i] == set->ref_dir[i])
             dp_frf = n_dof - 1;
     }
+    /* DOFs of the other side (the fixed sensors of a roving-hammer grid, the other references
+     * of a shaker grid) through the FRFs that have the fixed DOF on that side: their residues
+     * are phi_k phi_fix as well. */
+    for (size_t i = 0; i < nf; i++) {
+        int fn = by_ref ? set->ref_node[i] : set->resp_node[i];
+        int fd = by_ref ? set->ref_dir[i] : set->resp_dir[i];
+        if (fn != fix_node || fd != fix_dir)
+            continue;
+        int dn = by_ref ? set->resp_node[i] : set->ref_node[i];
+        int dd = by_ref ? set->resp_dir[i] : set->ref_dir[i];
+        size_t j;
+        for (j = 0; j < n_dof; j++) {
+            size_t f = frf_of[j];
+            int other = by_ref != flip[j];
+            int en = other ? set->ref_node[f] : set->resp_node[f];
+            int ed = other ? set->ref_dir[f] : set->resp_dir[f];
+            if (en == dn && ed == dd)
+                break;
+        }
+        if (j < n_dof)
+            continue;
+        flip[n_dof] = 1;
+        frf_of[n_dof++] = i;
+    }
     ema_mode_set *ms = NULL;
     ema_status st = ema_mode_set_alloc(&ms, fit->n_modes, n_dof, err);
     if (st) {
-        free(frf_of), free(ord);
+        free(frf_of), free(ord), free(flip);
         return st;
     }
     ema_strlcpy(ms->method, method ? method : "", sizeof ms->method);
@@ -224,8 +249,9 @@ ema_status ema_modal_modes(const ema_frf_set *set, const ema_lsfd_result *fit, c
                 sizeof ms->scaling);
     for (size_t j = 0; j < n_dof; j++) {
         size_t f = frf_of[j];
-        ms->dof_node[j] = by_ref ? set->ref_node[f] : set->resp_node[f];
-        ms->dof_dir[j] = by_ref ? set->ref_dir[f] : set->resp_dir[f];
+        int other = by_ref != flip[j];
+        ms->dof_node[j] = other ? set->ref_node[f] : set->resp_node[f];
+        ms->dof_dir[j] = other ? set->ref_dir[f] : set->resp_dir[f];
     }
     for (size_t r = 0; r < fit->n_modes; r++)
         ord[r].f = cabs(ema_modal_unwindow(fit->lambda[r], set->exp_window_tau_s)), ord[r].r = r;
@@ -254,7 +280,7 @@ ema_status ema_modal_modes(const ema_frf_set *set, const ema_lsfd_result *fit, c
         }
         ema_modal_mpc_mpd(md->shape, n_dof, &md->mpc, &md->mpd_deg);
     }
-    free(frf_of), free(ord);
+    free(frf_of), free(ord), free(flip);
     if (set->n_points && (st = ema_mode_set_set_points(ms, set->points, set->n_points, err))) {
         ema_mode_set_free(ms);
         return st;
