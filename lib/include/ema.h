@@ -11,4 +11,5 @@
 #include "ema/modal.h"
 #include "ema/tire.h"
 #include "ema/tire_fit.h"
+#include "ema/tire_effects.h"
 #endif

@@ -7,6 +7,7 @@
 #include "ema/tire.h"
 #include "internal.h"
 #include "json_util.h"
+#include "tire_effects_private.h"
 
 /* Reference values for the GL073A ADVANCE 16.00R20 at 790 kPa (docs/tire-model.md, "Default
  * parameters"): geometry from the tire's data, R and the tension from the belt geometry, the
@@ -33,6 +34,7 @@ void ema_tire_params_default(ema_tire_params *p)
         p->zeta_same[n] = -1.0;
         p->zeta_opposite[n] = -1.0;
     }
+    ema_tire_effect_defaults(p); /* effect = none: the paper's model */
 }
 
 static ema_status check_num(ema_error *err, const char *name, double v, double lo, int lo_open,
@@ -82,7 +84,7 @@ ema_status ema_tire_params_check(const ema_tire_params *p, ema_error *err)
                                 f ? "zeta_opposite" : "zeta_same", n, z);
         }
     }
-    return EMA_OK;
+    return ema_tire_effect_check(p, err);
 }
 
 
@@ -202,7 +204,7 @@ static ema_status parse(const json_t *root, ema_tire_params *p, ema_error *err)
             (st = read_table(d, "zeta_opposite", p->zeta_opposite, err)))
             return st;
     }
-    return EMA_OK;
+    return ema_tire_effect_json_read(root, p, err);
 }
 
 ema_status ema_tire_params_read(const char *path, ema_tire_params *p, ema_error *err)
@@ -280,6 +282,11 @@ ema_status ema_tire_params_write(const char *path, const ema_tire_params *p, ema
         if (to)
             bad |= set_new(d, "zeta_opposite", to);
         bad |= json_object_set(root, "damping", d);
+        int oom;
+        json_t *eff = ema_tire_effect_json(p, &oom);
+        bad |= oom;
+        if (eff)
+            bad |= set_new(root, "effect", eff);
     }
     json_decref(g);
     json_decref(d);

@@ -9,6 +9,7 @@
 #include <lapacke.h>
 
 #include "ema/tire.h"
+#include "ema/tire_effects.h"
 #include "fftw_private.h"
 #include "internal.h"
 
@@ -373,6 +374,9 @@ ema_status ema_tire_fd_modes(const ema_tire_fd *fd, int max_wavenumber, ema_mode
     ema_status st = ema_tire_fd_check(fd, err);
     if (st)
         return st;
+    if (fd->params.effect != EMA_TIRE_EFFECT_NONE) /* extended model: rebuilt from params */
+        return ema_tire_effect_modes(&fd->params, fd->n_segments, EMA_TIRE_SOLVER_DENSE,
+                                     max_wavenumber, out, err);
     int N = fd->n_segments;
     if (N > EMA_TIRE_MAX_SEGMENTS)
         return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected <= %d for a mode set", N,
@@ -528,6 +532,24 @@ done:
     return st;
 }
 
+/* Parameters in range can still overflow or cancel to a degenerate system (a stiffness of 1e308,
+ * a mass of 1e-320): every frequency must come out finite and positive, every shape finite. */
+static ema_status modes_finite(const ema_mode_set *ms, ema_error *err)
+{
+    for (size_t j = 0; j < ms->n_modes; j++) {
+        const ema_mode *m = &ms->modes[j];
+        int ok = isfinite(m->frequency_hz) && m->frequency_hz > 0 && isfinite(m->damping_ratio);
+        for (size_t i = 0; ok && i < ms->n_dof; i++)
+            ok = isfinite(creal(m->shape[i])) && isfinite(cimag(m->shape[i]));
+        if (!ok)
+            return ema_fail(err, EMA_ESINGULAR,
+                            "tire modes: mode %zu (n = %d, %s) has frequency %g Hz or a non-finite "
+                            "shape: the parameters make the system singular or overflow",
+                            j + 1, m->n, m->family, m->frequency_hz);
+    }
+    return EMA_OK;
+}
+
 ema_status ema_tire_modes(const ema_tire_params *p, int n_segments, ema_tire_solver solver,
                           int max_wavenumber, ema_mode_set **out, ema_error *err)
 {
@@ -545,23 +567,32 @@ ema_status ema_tire_modes(const ema_tire_params *p, int n_segments, ema_tire_sol
                         "max_wavenumber = %d: expected <= n_segments / 2 = %d (n_segments = %d "
                         "is too small for the wavenumbers asked)", max_wavenumber,
                         n_segments / 2, n_segments);
+    if (p->effect != EMA_TIRE_EFFECT_NONE)
+        return ema_tire_effect_modes(p, n_segments, solver, max_wavenumber, out, err);
     switch (solver) {
     case EMA_TIRE_SOLVER_DFT:
-        return analytic_modes(p, n_segments, max_wavenumber, 0, out, err);
+        st = analytic_modes(p, n_segments, max_wavenumber, 0, out, err);
+        break;
     case EMA_TIRE_SOLVER_CONTINUOUS:
-        return analytic_modes(p, n_segments, max_wavenumber, 1, out, err);
+        st = analytic_modes(p, n_segments, max_wavenumber, 1, out, err);
+        break;
     case EMA_TIRE_SOLVER_DENSE: {
         ema_tire_fd *fd;
         if ((st = ema_tire_fd_alloc(p, n_segments, &fd, err)))
             return st;
         st = ema_tire_fd_modes(fd, max_wavenumber, out, err);
         ema_tire_fd_free(fd);
-        return st;
+        break;
     }
     default:
         return ema_fail(err, EMA_EINVAL, "solver = %d: expected dft, dense or continuous",
                         (int)solver);
     }
+    if (st == EMA_OK && (st = modes_finite(*out, err))) {
+        ema_mode_set_free(*out);
+        *out = NULL;
+    }
+    return st;
 }
 
 /* ---- transfer functions ---- */
@@ -607,6 +638,9 @@ static int fd_is_uniform(const ema_tire_fd *fd)
 /* All 2N modes: by the DFT path when the model is uniform, else by the dense path. */
 static ema_status all_modes(const ema_tire_fd *fd, ema_mode_set **ms, ema_error *err)
 {
+    if (fd->params.effect != EMA_TIRE_EFFECT_NONE)
+        return ema_tire_effect_modes(&fd->params, fd->n_segments, EMA_TIRE_SOLVER_DFT, -1, ms,
+                                     err);
     if (fd_is_uniform(fd))
         return ema_tire_modes(&fd->params, fd->n_segments, EMA_TIRE_SOLVER_DFT, -1, ms, err);
     return ema_tire_fd_modes(fd, -1, ms, err);
@@ -762,6 +796,10 @@ ema_status ema_tire_frf(const ema_tire_fd *fd, const ema_tire_frf_config *cfg, e
     ema_status st = ema_tire_fd_check(fd, err);
     if (st || (st = frf_check(cfg, err)))
         return st;
+    if (fd->params.effect != EMA_TIRE_EFFECT_NONE && cfg->method == EMA_TIRE_FRF_DIRECT)
+        return ema_fail(err, EMA_EINVAL, "the direct solve covers the paper's model only: use "
+                        "modal superposition with effect %s",
+                        ema_tire_effect_name(fd->params.effect));
     int N = fd->n_segments;
     if (N > EMA_TIRE_MAX_SEGMENTS)
         return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected <= %d for FRFs", N,

@@ -27,6 +27,20 @@ typedef enum ema_tire_damping {
 
 #define EMA_TIRE_MAX_N 64
 
+/* Extensions of the paper's model (docs/tire-model.md, "Extensions"; lib/include/ema/tire_effects.h).
+ * One at a time; EMA_TIRE_EFFECT_NONE is the paper's model ("baseline"). */
+typedef enum ema_tire_effect {
+    EMA_TIRE_EFFECT_NONE = 0,            /* "baseline" */
+    EMA_TIRE_EFFECT_SIDEWALL_DISTRIBUTED_MASS, /* "sidewall-distributed-mass" */
+    EMA_TIRE_EFFECT_SIDEWALL_SHEAR,      /* "sidewall-shear-coupling" */
+    EMA_TIRE_EFFECT_RIM_FLEXIBILITY,     /* "rim-flexibility" */
+    EMA_TIRE_EFFECT_TREAD_ROTARY_INERTIA, /* "tread-rotary-inertia" */
+    EMA_TIRE_EFFECT_TANGENTIAL,          /* "tangential-stiffness" */
+    EMA_TIRE_EFFECT_NONUNIFORMITY,       /* "nonuniformity" */
+    EMA_TIRE_EFFECT_SENSOR_MASS,         /* "sensor-mass" */
+    EMA_TIRE_EFFECT_COUNT
+} ema_tire_effect;
+
 /* Parameters of the model (an `ema-tire-1` file holds them). All per unit circumferential length
  * of the tread belt unless said otherwise. Start from ema_tire_params_default(). */
 typedef struct ema_tire_params {
@@ -50,6 +64,26 @@ typedef struct ema_tire_params {
     double zeta_same[EMA_TIRE_MAX_N + 1];     /* per-n damping ratio of the same-direction family
                                                  (EMA_TIRE_DAMPING_MODAL; < 0 = not given) */
     double zeta_opposite[EMA_TIRE_MAX_N + 1]; /* same for the opposite-direction family */
+    /* extension (only the fields of the active effect are used and checked; defaults from
+     * ema_tire_params_default(); see docs/tire-model.md, "Extensions") */
+    ema_tire_effect effect;               /* EMA_TIRE_EFFECT_NONE: the paper's model */
+    int sidewall_chain_masses;            /* J, masses of the radial sidewall chain, odd, 3..15 (5) */
+    double sidewall_mass_spread;          /* share of m_s spread evenly over the chain, the rest
+                                             lumped at its middle mass, (0, 1] (1) */
+    double sidewall_shear_n;              /* circumferential shear stiffness G_s between
+                                             neighbouring sidewall masses, N, >= 0 (2e4) */
+    double rim_mass_kg;                   /* mass of the rigid rim ring, kg, > 0 (60) */
+    double hub_stiffness_n_per_m;         /* translational stiffness of the hub mounting, N/m,
+                                             > 0 (3e7) */
+    double tread_gyration_radius_m;       /* radius of gyration r_g of the tread section
+                                             (rotary inertia m_t r_g^2), m, > 0 (0.015) */
+    double tread_shear_stiffness_n;       /* kappa G A of the tread section, N, > 0 (5e4) */
+    double membrane_stiffness_n;          /* EA of the belt (hoop extension), N, > 0 (5e7) */
+    double tangential_stiffness_n_per_m2; /* tangential foundation k_t, N/m^2, >= 0 (1e6) */
+    double nonuniformity_amplitude;       /* a: tread mass m_t (1 + a cos(k theta)), [0, 1) (0.05) */
+    int nonuniformity_order;              /* k, 1..EMA_TIRE_MAX_N (2) */
+    double sensor_mass_kg;                /* accelerometer mass on tread and sidewall at 0 deg, kg,
+                                             >= 0 (0.5) */
 } ema_tire_params;
 
 /* Fill p with the reference GL073A 16.00R20 values at 790 kPa (see docs/tire-model.md). */

@@ -1,0 +1,986 @@
+/* Extensions of the in-plane tire model (docs/tire-model.md, "Extensions"): parameters and their
+ * ema-tire-1 object, the per-harmonic problems (continuous and FD symbols), the general dense
+ * finite-difference assembly, and mode sets of the extended models. */
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <lapacke.h>
+
+#include "ema/tire_effects.h"
+#include "internal.h"
+#include "json_util.h"
+#include "tire_effects_private.h"
+
+static const char *const effect_names[EMA_TIRE_EFFECT_COUNT] = {
+    "baseline",        "sidewall-distributed-mass", "sidewall-shear-coupling",
+    "rim-flexibility", "tread-rotary-inertia",      "tangential-stiffness",
+    "nonuniformity",   "sensor-mass"};
+
+static const char *const family_names[2] = {"same-direction", "opposite-direction"};
+
+const char *ema_tire_effect_name(ema_tire_effect e)
+{
+    return (int)e >= 0 && e < EMA_TIRE_EFFECT_COUNT ? effect_names[e] : "?";
+}
+
+int ema_tire_effect_parse(const char *name, ema_tire_effect *e)
+{
+    if (!name)
+        return -1;
+    if (strcmp(name, "none") == 0) {
+        *e = EMA_TIRE_EFFECT_NONE;
+        return 0;
+    }
+    for (int i = 0; i < EMA_TIRE_EFFECT_COUNT; i++)
+        if (strcmp(name, effect_names[i]) == 0) {
+            *e = (ema_tire_effect)i;
+            return 0;
+        }
+    return -1;
+}
+
+void ema_tire_effect_defaults(ema_tire_params *p)
+{
+    p->sidewall_chain_masses = 5;
+    p->sidewall_mass_spread = 1.0;
+    p->sidewall_shear_n = 2e4;
+    p->rim_mass_kg = 60.0;
+    p->hub_stiffness_n_per_m = 3e7;
+    p->tread_gyration_radius_m = 0.015;
+    p->tread_shear_stiffness_n = 5e4;
+    p->membrane_stiffness_n = 5e7;
+    p->tangential_stiffness_n_per_m2 = 1e6;
+    p->nonuniformity_amplitude = 0.05;
+    p->nonuniformity_order = 2;
+    p->sensor_mass_kg = 0.5;
+}
+
+int ema_tire_effect_symmetric(ema_tire_effect e)
+{
+    return e != EMA_TIRE_EFFECT_NONUNIFORMITY && e != EMA_TIRE_EFFECT_SENSOR_MASS;
+}
+
+int ema_tire_effect_rim_moves(const ema_tire_params *p)
+{
+    return p && p->effect == EMA_TIRE_EFFECT_RIM_FLEXIBILITY;
+}
+
+/* ---- the fields of each effect ---- */
+
+typedef struct {
+    ema_tire_effect effect;
+    const char *key;
+    size_t offset;
+    int is_int;
+    double lo, hi; /* valid range */
+    int lo_open, hi_open;
+} field_info;
+
+#define FD_(e, f, isint, lo, hi, lo_open, hi_open)                                                 \
+    {e, #f, offsetof(ema_tire_params, f), isint, lo, hi, lo_open, hi_open}
+static const field_info fields[] = {
+    FD_(EMA_TIRE_EFFECT_SIDEWALL_DISTRIBUTED_MASS, sidewall_chain_masses, 1, 3, 15, 0, 0),
+    FD_(EMA_TIRE_EFFECT_SIDEWALL_DISTRIBUTED_MASS, sidewall_mass_spread, 0, 0, 1, 1, 0),
+    FD_(EMA_TIRE_EFFECT_SIDEWALL_SHEAR, sidewall_shear_n, 0, 0, INFINITY, 0, 1),
+    FD_(EMA_TIRE_EFFECT_RIM_FLEXIBILITY, rim_mass_kg, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_RIM_FLEXIBILITY, hub_stiffness_n_per_m, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TREAD_ROTARY_INERTIA, tread_gyration_radius_m, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TREAD_ROTARY_INERTIA, tread_shear_stiffness_n, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TANGENTIAL, membrane_stiffness_n, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TANGENTIAL, tangential_stiffness_n_per_m2, 0, 0, INFINITY, 0, 1),
+    FD_(EMA_TIRE_EFFECT_NONUNIFORMITY, nonuniformity_amplitude, 0, 0, 1, 0, 1),
+    FD_(EMA_TIRE_EFFECT_NONUNIFORMITY, nonuniformity_order, 1, 1, EMA_TIRE_MAX_N, 0, 0),
+    FD_(EMA_TIRE_EFFECT_SENSOR_MASS, sensor_mass_kg, 0, 0, INFINITY, 0, 1),
+};
+#undef FD_
+#define N_FIELDS (sizeof fields / sizeof fields[0])
+
+static double field_value(const ema_tire_params *p, const field_info *f)
+{
+    const char *base = (const char *)p + f->offset;
+    if (f->is_int) {
+        int v;
+        memcpy(&v, base, sizeof v);
+        return v;
+    }
+    double v;
+    memcpy(&v, base, sizeof v);
+    return v;
+}
+
+static void field_store(ema_tire_params *p, const field_info *f, double v)
+{
+    char *base = (char *)p + f->offset;
+    if (f->is_int) {
+        int i = (int)v;
+        memcpy(base, &i, sizeof i);
+    } else {
+        memcpy(base, &v, sizeof v);
+    }
+}
+
+ema_status ema_tire_effect_check(const ema_tire_params *p, ema_error *err)
+{
+    if ((int)p->effect < 0 || p->effect >= EMA_TIRE_EFFECT_COUNT)
+        return ema_fail(err, EMA_EINVAL, "effect = %d: expected one of baseline, "
+                        "sidewall-distributed-mass, sidewall-shear-coupling, rim-flexibility, "
+                        "tread-rotary-inertia, tangential-stiffness, nonuniformity, sensor-mass",
+                        (int)p->effect);
+    for (size_t k = 0; k < N_FIELDS; k++) {
+        const field_info *f = &fields[k];
+        if (f->effect != p->effect)
+            continue;
+        double v = field_value(p, f);
+        int ok = isfinite(v) && (f->lo_open ? v > f->lo : v >= f->lo) &&
+                 (f->hi_open ? v < f->hi : v <= f->hi);
+        if (ok && f->offset == offsetof(ema_tire_params, sidewall_chain_masses))
+            ok = ((int)v % 2) == 1;
+        if (!ok)
+            return ema_fail(err, EMA_EINVAL, "%s = %g: expected %s%s%g, %g%s%s", f->key, v,
+                            f->is_int ? "an integer in " : "a number in ", f->lo_open ? "(" : "[",
+                            f->lo, f->hi, f->hi_open ? ")" : "]",
+                            f->offset == offsetof(ema_tire_params, sidewall_chain_masses)
+                                ? ", odd"
+                                : "");
+    }
+    return EMA_OK;
+}
+
+static const ema_tire_effect_param_info pinfo[EMA_TIRE_EFFECT_COUNT] = {
+    {NULL, NULL, 0, 0},
+    {"sidewall_mass_spread", "mu", 0.01, 1.0},
+    {"sidewall_shear_n", "G_s", 1e2, 1e7},
+    {"hub_stiffness_n_per_m", "k_hub", 1e5, 1e10},
+    {"tread_shear_stiffness_n", "kappa_GA", 1e3, 1e8},
+    {"tangential_stiffness_n_per_m2", "k_t", 1e3, 1e8},
+    {"nonuniformity_amplitude", "a", 1e-3, 0.5},
+    {"sensor_mass_kg", "m_a", 1e-3, 20.0},
+};
+
+const ema_tire_effect_param_info *ema_tire_effect_param(ema_tire_effect e)
+{
+    if ((int)e <= 0 || e >= EMA_TIRE_EFFECT_COUNT)
+        return NULL;
+    return &pinfo[e];
+}
+
+static const field_info *param_field(ema_tire_effect e)
+{
+    const ema_tire_effect_param_info *pi = ema_tire_effect_param(e);
+    if (!pi)
+        return NULL;
+    for (size_t k = 0; k < N_FIELDS; k++)
+        if (fields[k].effect == e && strcmp(fields[k].key, pi->key) == 0)
+            return &fields[k];
+    return NULL;
+}
+
+double ema_tire_effect_param_get(const ema_tire_params *p)
+{
+    const field_info *f = param_field(p->effect);
+    return f ? field_value(p, f) : NAN;
+}
+
+void ema_tire_effect_param_set(ema_tire_params *p, double value)
+{
+    const field_info *f = param_field(p->effect);
+    if (f)
+        field_store(p, f, value);
+}
+
+/* ---- ema-tire-1 "effect" object ---- */
+
+ema_status ema_tire_effect_json_read(const json_t *root, ema_tire_params *p, ema_error *err)
+{
+    json_t *o = json_object_get(root, "effect");
+    if (!o)
+        return EMA_OK;
+    if (!json_is_object(o))
+        return ema_fail(err, EMA_EFORMAT, "effect: expected an object {\"name\": ..., ...}");
+    const char *name;
+    ema_status st = ema_json_get_string(o, "effect", "name", &name, err);
+    if (st)
+        return st;
+    ema_tire_effect e;
+    if (ema_tire_effect_parse(name, &e))
+        return ema_fail(err, EMA_EFORMAT, "effect.name: \"%s\": expected baseline, "
+                        "sidewall-distributed-mass, sidewall-shear-coupling, rim-flexibility, "
+                        "tread-rotary-inertia, tangential-stiffness, nonuniformity or "
+                        "sensor-mass", name);
+    for (size_t k = 0; k < N_FIELDS; k++) {
+        const field_info *f = &fields[k];
+        if (f->effect != e)
+            continue;
+        double v;
+        int present = 0;
+        if ((st = ema_json_opt_number(o, "effect", f->key, &v, &present, err)))
+            return st;
+        if (!present)
+            continue;
+        if (f->is_int && (v != floor(v) || fabs(v) > 1e6))
+            return ema_fail(err, EMA_EFORMAT, "effect.%s: %g: expected an integer", f->key, v);
+        field_store(p, f, v);
+    }
+    p->effect = e;
+    return EMA_OK;
+}
+
+json_t *ema_tire_effect_json(const ema_tire_params *p, int *oom)
+{
+    *oom = 0;
+    if (p->effect == EMA_TIRE_EFFECT_NONE)
+        return NULL;
+    json_t *o = json_object();
+    int bad = !o || json_object_set_new(o, "name", json_string(ema_tire_effect_name(p->effect)));
+    for (size_t k = 0; k < N_FIELDS && !bad; k++) {
+        const field_info *f = &fields[k];
+        if (f->effect != p->effect)
+            continue;
+        double v = field_value(p, f);
+        bad |= json_object_set_new(o, f->key, f->is_int ? json_integer((json_int_t)v)
+                                                        : json_real(v));
+    }
+    if (bad) {
+        json_decref(o);
+        *oom = 1;
+        return NULL;
+    }
+    return o;
+}
+
+/* ---- DOF layout ---- */
+
+typedef struct {
+    int N;
+    int J;      /* chain masses */
+    int c;      /* chain mass seen by the sidewall accelerometer */
+    int extra;  /* 0 none, 1 psi (Timoshenko), 2 u (tangential) */
+    int rim;    /* rim translations X, Y */
+    size_t n_dof;
+} layout;
+
+static void get_layout(const ema_tire_params *p, int N, layout *L)
+{
+    L->N = N;
+    L->J = p->effect == EMA_TIRE_EFFECT_SIDEWALL_DISTRIBUTED_MASS ? p->sidewall_chain_masses : 1;
+    L->c = (L->J - 1) / 2;
+    L->extra = p->effect == EMA_TIRE_EFFECT_TREAD_ROTARY_INERTIA ? 1
+               : p->effect == EMA_TIRE_EFFECT_TANGENTIAL       ? 2
+                                                                : 0;
+    L->rim = p->effect == EMA_TIRE_EFFECT_RIM_FLEXIBILITY;
+    L->n_dof = (size_t)N * (size_t)(1 + (L->extra ? 1 : 0) + L->J) + (L->rim ? 2 : 0);
+}
+
+size_t ema_tire_effect_n_dof(const ema_tire_params *p, int n_segments)
+{
+    layout L;
+    get_layout(p, n_segments, &L);
+    return L.n_dof;
+}
+
+/* chain spring stiffnesses per unit length: k1 split into c + 1 springs above the middle mass,
+ * k2 into J - c below it (J = 1: k1 and k2) */
+static void chain_springs(const ema_tire_params *p, const layout *L, double *ka, double *kb)
+{
+    *ka = p->k1_n_per_m2 * (double)(L->c + 1);
+    *kb = p->k2_n_per_m2 * (double)(L->J - L->c);
+}
+
+/* chain mass j per unit length */
+static double chain_mass(const ema_tire_params *p, const layout *L, int j)
+{
+    if (L->J == 1)
+        return p->sidewall_mass_kg_per_m;
+    double mu = p->sidewall_mass_spread, ms = p->sidewall_mass_kg_per_m;
+    return mu * ms / L->J + (j == L->c ? (1.0 - mu) * ms : 0.0);
+}
+
+/* ---- small symmetric eigenproblems (cyclic Jacobi) ---- */
+
+#define HMAX 20
+
+/* Eigenvalues w (ascending) and orthonormal eigenvectors V (columns, d x d) of the symmetric A
+ * (d x d, column-major, destroyed). */
+static void jacobi(double *A, int d, double *w, double *V)
+{
+    for (int i = 0; i < d; i++)
+        for (int j = 0; j < d; j++)
+            V[i + j * d] = i == j ? 1.0 : 0.0;
+    for (int sweep = 0; sweep < 100; sweep++) {
+        double off = 0.0, diag = 0.0;
+        for (int j = 0; j < d; j++)
+            for (int i = 0; i < d; i++)
+                if (i != j)
+                    off += A[i + j * d] * A[i + j * d];
+                else
+                    diag += A[i + j * d] * A[i + j * d];
+        if (off <= 1e-30 * diag)
+            break;
+        for (int pp = 0; pp < d - 1; pp++)
+            for (int qq = pp + 1; qq < d; qq++) {
+                double apq = A[pp + qq * d];
+                if (apq == 0.0)
+                    continue;
+                double app = A[pp + pp * d], aqq = A[qq + qq * d];
+                double theta = (aqq - app) / (2.0 * apq);
+                double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+                double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
+                for (int k = 0; k < d; k++) { /* columns pp, qq */
+                    double akp = A[k + pp * d], akq = A[k + qq * d];
+                    A[k + pp * d] = c * akp - s * akq;
+                    A[k + qq * d] = s * akp + c * akq;
+                }
+                for (int k = 0; k < d; k++) { /* rows pp, qq */
+                    double apk = A[pp + k * d], aqk = A[qq + k * d];
+                    A[pp + k * d] = c * apk - s * aqk;
+                    A[qq + k * d] = s * apk + c * aqk;
+                }
+                for (int k = 0; k < d; k++) {
+                    double vkp = V[k + pp * d], vkq = V[k + qq * d];
+                    V[k + pp * d] = c * vkp - s * vkq;
+                    V[k + qq * d] = s * vkp + c * vkq;
+                }
+            }
+    }
+    for (int i = 0; i < d; i++)
+        w[i] = A[i + i * d];
+    for (int i = 0; i < d; i++) { /* selection sort, ascending */
+        int best = i;
+        for (int j = i + 1; j < d; j++)
+            if (w[j] < w[best])
+                best = j;
+        if (best != i) {
+            double t = w[i];
+            w[i] = w[best];
+            w[best] = t;
+            for (int k = 0; k < d; k++) {
+                t = V[k + i * d];
+                V[k + i * d] = V[k + best * d];
+                V[k + best * d] = t;
+            }
+        }
+    }
+}
+
+/* ---- per-harmonic problem ----
+ * Per unit length, amplitudes x = (W, [Psi or U], V_0..V_{J-1}, [X]) of the pattern
+ * w = W cos(n theta), psi / u = -Psi sin(n theta') (theta' the link midpoints), v_j = V_j
+ * cos(n theta), rim X (n = 1) and the sin(n theta) member alike: x^T K x and x^T diag(M) x are
+ * the strain and kinetic energies divided by (1/2) ds S, S = sum_i cos^2(n theta_i). q is the
+ * symbol of d/ds: n / R (continuous) or 2 sin(pi n / N) / ds (finite differences). */
+typedef struct {
+    int d, iw, ie, iv0, ic, ix;
+    double K[HMAX * HMAX];
+    double M[HMAX];
+} harm;
+
+static void hadd(harm *h, int a, int b, double v)
+{
+    h->K[a + b * h->d] += v;
+}
+
+static void hspring(harm *h, int a, int b, double k) /* k (x_a - x_b)^2, b < 0: ground */
+{
+    hadd(h, a, a, k);
+    if (b >= 0) {
+        hadd(h, b, b, k);
+        hadd(h, a, b, -k);
+        hadd(h, b, a, -k);
+    }
+}
+
+static void harm_build(const ema_tire_params *p, const layout *L, double q, int with_extra,
+                       int with_rim, harm *h)
+{
+    memset(h, 0, sizeof *h);
+    int d = 0;
+    h->iw = d++;
+    h->ie = (L->extra && with_extra) ? d++ : -1;
+    h->iv0 = d;
+    d += L->J;
+    h->ic = h->iv0 + L->c;
+    h->ix = with_rim ? d++ : -1;
+    h->d = d;
+    double R = p->belt_radius_m, q2 = q * q;
+    double EI = p->bending_stiffness_n_m2, T = p->tension_n;
+    int w = h->iw;
+    hadd(h, w, w, T * q2);
+    h->M[w] = p->tread_mass_kg_per_m;
+    if (L->extra == 1 && h->ie >= 0) { /* Timoshenko: EI q^2 Psi^2 + kGA (q W - Psi)^2 */
+        int e = h->ie;
+        double G = p->tread_shear_stiffness_n;
+        hadd(h, e, e, EI * q2 + G);
+        hadd(h, w, w, G * q2);
+        hadd(h, w, e, -G * q);
+        hadd(h, e, w, -G * q);
+        double rg = p->tread_gyration_radius_m;
+        h->M[e] = p->tread_mass_kg_per_m * rg * rg;
+    } else if (L->extra == 1) {
+        /* n = 0: no section rotation in the pattern, no bending */
+    } else {
+        hadd(h, w, w, EI * q2 * q2);
+    }
+    if (L->extra == 2) { /* EA (W / R - q U)^2 + k_t U^2 */
+        double EA = p->membrane_stiffness_n;
+        hadd(h, w, w, EA / (R * R));
+        if (h->ie >= 0) {
+            int e = h->ie;
+            hadd(h, e, e, EA * q2 + p->tangential_stiffness_n_per_m2);
+            hadd(h, w, e, -EA * q / R);
+            hadd(h, e, w, -EA * q / R);
+            h->M[e] = p->tread_mass_kg_per_m;
+        }
+    }
+    double ka, kb;
+    chain_springs(p, L, &ka, &kb);
+    hspring(h, w, h->iv0, ka);
+    for (int j = 0; j + 1 < L->J; j++)
+        hspring(h, h->iv0 + j, h->iv0 + j + 1, j < L->c ? ka : kb);
+    hspring(h, h->iv0 + L->J - 1, h->ix, kb);
+    for (int j = 0; j < L->J; j++) {
+        h->M[h->iv0 + j] = chain_mass(p, L, j);
+        if (p->effect == EMA_TIRE_EFFECT_SIDEWALL_SHEAR)
+            hadd(h, h->iv0 + j, h->iv0 + j, p->sidewall_shear_n * q2);
+    }
+    if (h->ix >= 0) { /* n = 1 only: ds S = pi R */
+        hadd(h, h->ix, h->ix, p->hub_stiffness_n_per_m / (M_PI * R));
+        h->M[h->ix] = p->rim_mass_kg / (M_PI * R);
+    }
+}
+
+/* Solve h: lam[k] (rad^2/s^2, ascending) and phi (d x d columns, phi^T M phi = 1). */
+static void harm_solve(const harm *h, double *lam, double *phi)
+{
+    int d = h->d;
+    double A[HMAX * HMAX], V[HMAX * HMAX];
+    for (int j = 0; j < d; j++)
+        for (int i = 0; i < d; i++)
+            A[i + j * d] = h->K[i + j * d] / sqrt(h->M[i] * h->M[j]);
+    jacobi(A, d, lam, V);
+    for (int k = 0; k < d; k++)
+        for (int i = 0; i < d; i++)
+            phi[i + k * d] = V[i + k * d] / sqrt(h->M[i]);
+}
+
+/* The mode of family fam (0 same, 1 opposite) among the solutions of h, or -1. */
+static int pick_family(const harm *h, const double *phi, int fam)
+{
+    int d = h->d, fallback = -1;
+    for (int k = 0; k < d; k++) {
+        double a = phi[h->iw + k * d], b = phi[h->ic + k * d];
+        if (fam == 0 ? !(a * b > 0) : !(a * b < 0))
+            continue;
+        double share = h->M[h->iw] * a * a; /* of phi^T M phi = 1 */
+        for (int j = h->iv0; j <= h->ic + (h->ic - h->iv0); j++)
+            share += h->M[j] * phi[j + k * d] * phi[j + k * d];
+        if (share >= 0.5)
+            return k;
+        if (fallback < 0)
+            fallback = k;
+    }
+    return fallback;
+}
+
+static double sym_q(const ema_tire_params *p, int N, int n)
+{
+    if (N <= 0)
+        return (double)n / p->belt_radius_m;
+    double ds = 2.0 * M_PI * p->belt_radius_m / N;
+    return 2.0 * sin(M_PI * (double)n / N) / ds;
+}
+
+static double l_hz(double l)
+{
+    return sqrt(fmax(l, 0.0)) / (2.0 * M_PI);
+}
+
+/* sum_i cos(k th_i) c(n th_i)^2 / sum_i c(n th_i)^2 over ng points, c = cos or sin */
+static double mass_weight(int k, int n, int ng, int sine)
+{
+    double num = 0.0, den = 0.0;
+    for (int i = 0; i < ng; i++) {
+        double th = 2.0 * M_PI * i / ng;
+        double c = sine ? sin(n * th) : cos(n * th);
+        num += cos(k * th) * c * c;
+        den += c * c;
+    }
+    return den > 0 ? num / den : 0.0;
+}
+
+ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, int n,
+                                    double f_cos_hz[2], double f_sin_hz[2], ema_error *err)
+{
+    ema_status st = ema_tire_params_check(p, err);
+    if (st)
+        return st;
+    if (n < 0 || n > EMA_TIRE_MAX_N || (n_segments > 0 && (n_segments < 3 ||
+                                                           n > n_segments / 2)))
+        return ema_fail(err, EMA_EINVAL, "wavenumber n = %d: expected 0..%d", n,
+                        n_segments > 0 ? n_segments / 2 : EMA_TIRE_MAX_N);
+    layout L;
+    get_layout(p, n_segments > 0 ? n_segments : 2 * EMA_TIRE_MAX_N + 2, &L);
+    harm h;
+    harm_build(p, &L, sym_q(p, n_segments, n), n > 0, L.rim && n == 1, &h);
+    double lam[HMAX], phi[HMAX * HMAX];
+    harm_solve(&h, lam, phi);
+    int d = h.d;
+    for (int f = 0; f < 2; f++) {
+        int k = pick_family(&h, phi, f);
+        if (k < 0)
+            return ema_fail(err, EMA_EINVAL, "wavenumber %d: no %s mode", n, family_names[f]);
+        double l = lam[k], W = phi[h.iw + k * d], Vc = phi[h.ic + k * d];
+        double dc = 0.0, dsn = 0.0;
+        int whole = n == 0 || (n_segments > 0 && 2 * n == n_segments);
+        if (p->effect == EMA_TIRE_EFFECT_SENSOR_MASS) {
+            /* physical phi(0)^2 = W^2 / (ds S), ds S = pi R (2 pi R for n = 0, N/2) */
+            double dsS = (whole ? 2.0 : 1.0) * M_PI * p->belt_radius_m;
+            dc = p->sensor_mass_kg * (W * W + Vc * Vc) / dsS;
+        } else if (p->effect == EMA_TIRE_EFFECT_NONUNIFORMITY) {
+            int k2 = p->nonuniformity_order;
+            int ng = n_segments > 0 ? n_segments : 4 * (k2 + 2 * n) + 8;
+            double a = p->nonuniformity_amplitude * p->tread_mass_kg_per_m * W * W;
+            dc = a * mass_weight(k2, n, ng, 0);
+            dsn = whole ? dc : a * mass_weight(k2, n, ng, 1);
+        }
+        f_cos_hz[f] = l_hz(l / (1.0 + dc));
+        f_sin_hz[f] = l_hz(l / (1.0 + (whole ? dc : dsn)));
+    }
+    return EMA_OK;
+}
+
+/* ---- dense assembly ---- */
+
+typedef struct {
+    double *K;
+    size_t ld;
+} kmat;
+
+static void kadd(kmat *k, size_t a, size_t b, double v)
+{
+    k->K[a + b * k->ld] += v;
+}
+
+/* coef * (sum_j c_j x_{i_j})^2 */
+static void kform(kmat *k, const size_t *idx, const double *c, int n, double coef)
+{
+    for (int a = 0; a < n; a++)
+        for (int b = 0; b < n; b++)
+            kadd(k, idx[a], idx[b], coef * c[a] * c[b]);
+}
+
+ema_status ema_tire_effect_assemble(const ema_tire_params *p, int N, double *K, size_t ld,
+                                    double *m, ema_error *err)
+{
+    ema_status st = ema_tire_params_check(p, err);
+    if (st)
+        return st;
+    if (N < 3)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected >= 3", N);
+    layout L;
+    get_layout(p, N, &L);
+    size_t nd = L.n_dof, NN = (size_t)N;
+    if (ld < nd)
+        return ema_fail(err, EMA_EINVAL, "leading dimension %zu: expected >= %zu", ld, nd);
+    for (size_t j = 0; j < nd; j++)
+        memset(K + j * ld, 0, nd * sizeof *K);
+    memset(m, 0, nd * sizeof *m);
+    kmat km = {K, ld};
+    double R = p->belt_radius_m, ds = 2.0 * M_PI * R / N;
+    double EI = p->bending_stiffness_n_m2, T = p->tension_n, mt = p->tread_mass_kg_per_m;
+    size_t e0 = NN, v0 = NN * (size_t)(1 + (L.extra ? 1 : 0)), X = v0 + NN * (size_t)L.J;
+    double ka, kb;
+    chain_springs(p, &L, &ka, &kb);
+    for (int i = 0; i < N; i++) {
+        size_t im = (size_t)((i + N - 1) % N), ii = (size_t)i, ip = (size_t)((i + 1) % N);
+        double th = 2.0 * M_PI * i / N;
+        if (L.extra == 1) {
+            /* curvature (psi_i - psi_{i-1}) / ds at node i; shear on link i */
+            size_t ib[2] = {e0 + im, e0 + ii};
+            double cb[2] = {-1.0, 1.0};
+            kform(&km, ib, cb, 2, EI / ds);
+            size_t is[3] = {ii, ip, e0 + ii};
+            double cs[3] = {-1.0 / ds, 1.0 / ds, -1.0};
+            kform(&km, is, cs, 3, p->tread_shear_stiffness_n * ds);
+            m[e0 + ii] = mt * p->tread_gyration_radius_m * p->tread_gyration_radius_m * ds;
+        } else {
+            size_t ib[3] = {im, ii, ip};
+            double cb[3] = {1.0, -2.0, 1.0};
+            kform(&km, ib, cb, 3, EI / (ds * ds * ds));
+        }
+        size_t it[2] = {ii, ip};
+        double ct[2] = {-1.0, 1.0};
+        kform(&km, it, ct, 2, T / ds);
+        if (L.extra == 2) {
+            /* strain (u_i - u_{i-1}) / ds + w_i / R at node i */
+            size_t iu[3] = {e0 + im, e0 + ii, ii};
+            double cu[3] = {-1.0 / ds, 1.0 / ds, 1.0 / R};
+            kform(&km, iu, cu, 3, p->membrane_stiffness_n * ds);
+            kadd(&km, e0 + ii, e0 + ii, p->tangential_stiffness_n_per_m2 * ds);
+            m[e0 + ii] = mt * ds;
+        }
+        /* chain: tread - v_0 - ... - v_{J-1} - rim */
+        size_t a[2] = {ii, v0 + ii};
+        kform(&km, a, ct, 2, ka * ds);
+        for (int j = 0; j + 1 < L.J; j++) {
+            size_t b[2] = {v0 + (size_t)j * NN + ii, v0 + (size_t)(j + 1) * NN + ii};
+            kform(&km, b, ct, 2, (j < L.c ? ka : kb) * ds);
+        }
+        size_t vl = v0 + (size_t)(L.J - 1) * NN + ii;
+        if (L.rim) {
+            size_t ir[3] = {vl, X, X + 1};
+            double cr[3] = {1.0, -cos(th), -sin(th)};
+            kform(&km, ir, cr, 3, kb * ds);
+        } else {
+            kadd(&km, vl, vl, kb * ds);
+        }
+        for (int j = 0; j < L.J; j++) {
+            size_t vj = v0 + (size_t)j * NN;
+            if (p->effect == EMA_TIRE_EFFECT_SIDEWALL_SHEAR) {
+                size_t sh[2] = {vj + ii, vj + ip};
+                kform(&km, sh, ct, 2, p->sidewall_shear_n / ds);
+            }
+            m[vj + ii] = chain_mass(p, &L, j) * ds;
+        }
+        double mti = mt * ds;
+        if (p->effect == EMA_TIRE_EFFECT_NONUNIFORMITY)
+            mti *= 1.0 + p->nonuniformity_amplitude * cos(p->nonuniformity_order * th);
+        m[ii] = mti;
+    }
+    if (p->effect == EMA_TIRE_EFFECT_SENSOR_MASS) {
+        m[0] += p->sensor_mass_kg;
+        m[v0 + (size_t)L.c * NN] += p->sensor_mass_kg;
+    }
+    if (L.rim) {
+        kadd(&km, X, X, p->hub_stiffness_n_per_m);
+        kadd(&km, X + 1, X + 1, p->hub_stiffness_n_per_m);
+        m[X] = m[X + 1] = p->rim_mass_kg;
+    }
+    return EMA_OK;
+}
+
+/* ---- mode sets ---- */
+
+static ema_status new_set(int N, int rim, size_t n_modes, ema_mode_set **out, ema_error *err)
+{
+    size_t nd = 2 * (size_t)N + (rim ? 1 : 0);
+    ema_mode_set *ms;
+    ema_status st = ema_mode_set_alloc(&ms, n_modes, nd, err);
+    if (st)
+        return st;
+    ema_point *pts = ema_calloc(nd, sizeof *pts);
+    if (!pts) {
+        ema_mode_set_free(ms);
+        return ema_fail(err, EMA_ENOMEM, "tire mode set: out of memory");
+    }
+    for (int i = 0; i < N; i++)
+        for (int s = 0; s < 2; s++) {
+            ema_point *q = &pts[i + s * N];
+            q->node = (s ? EMA_TIRE_SIDEWALL_NODE0 : EMA_TIRE_TREAD_NODE0) + i;
+            snprintf(q->label, sizeof q->label, "%c%d", s ? 'S' : 'T', i);
+            ema_strlcpy(q->part, s ? "sidewall" : "tread", sizeof q->part);
+            q->angle_deg = 360.0 * i / N;
+            q->direction = EMA_DIR_RADIAL;
+        }
+    if (rim) {
+        ema_point *q = &pts[2 * (size_t)N];
+        q->node = EMA_TIRE_RIM_NODE;
+        ema_strlcpy(q->label, "R", sizeof q->label);
+        ema_strlcpy(q->part, "rim", sizeof q->part);
+        q->angle_deg = 0.0;
+        q->direction = EMA_DIR_RADIAL;
+    }
+    for (size_t j = 0; j < nd; j++) {
+        ms->dof_node[j] = pts[j].node;
+        ms->dof_dir[j] = EMA_DIR_RADIAL;
+    }
+    st = ema_mode_set_set_points(ms, pts, nd, err);
+    free(pts);
+    if (st) {
+        ema_mode_set_free(ms);
+        return st;
+    }
+    ema_strlcpy(ms->method, "tire-model", sizeof ms->method);
+    ema_strlcpy(ms->scaling, "mass-normalised", sizeof ms->scaling);
+    *out = ms;
+    return EMA_OK;
+}
+
+/* One mode before it goes into the set: exported shape (n_exp entries). */
+typedef struct {
+    double f_hz;
+    int family, n, member;
+    double *shape;
+} pmode;
+
+static int cmp_pmode(const void *a, const void *b)
+{
+    const pmode *x = a, *y = b;
+    if (x->f_hz != y->f_hz)
+        return x->f_hz < y->f_hz ? -1 : 1;
+    if (x->n != y->n)
+        return x->n < y->n ? -1 : 1;
+    if (x->family != y->family)
+        return x->family - y->family;
+    return x->member - y->member;
+}
+
+static ema_status fill_set(const ema_tire_params *p, int N, int rim, pmode *pm, size_t count,
+                           ema_mode_set **out, ema_error *err)
+{
+    qsort(pm, count, sizeof *pm, cmp_pmode);
+    ema_mode_set *ms = NULL;
+    ema_status st = new_set(N, rim, count, &ms, err);
+    if (st)
+        return st;
+    for (size_t j = 0; j < count; j++) {
+        ema_mode *m = &ms->modes[j];
+        m->index = (int)j + 1;
+        m->frequency_hz = pm[j].f_hz;
+        m->n = pm[j].n;
+        ema_strlcpy(m->family, family_names[pm[j].family], sizeof m->family);
+        m->damping_ratio = ema_tire_damping_ratio(p, pm[j].family, pm[j].n, pm[j].f_hz);
+        for (size_t i = 0; i < ms->n_dof; i++)
+            m->shape[i] = pm[j].shape[i];
+    }
+    *out = ms;
+    return EMA_OK;
+}
+
+static void free_pmodes(pmode *pm, size_t count)
+{
+    if (!pm)
+        return;
+    for (size_t j = 0; j < count; j++)
+        free(pm[j].shape);
+    free(pm);
+}
+
+/* per-harmonic (DFT / continuous) modes of a symmetric model */
+static ema_status harmonic_modes(const ema_tire_params *p, int N, int continuous, int max_n,
+                                 ema_mode_set **out, ema_error *err)
+{
+    layout L;
+    get_layout(p, N, &L);
+    size_t n_exp = 2 * (size_t)N + (L.rim ? 1 : 0);
+    size_t cap = (size_t)(max_n + 1) * 2 * HMAX, count = 0;
+    pmode *pm = ema_calloc(cap, sizeof *pm);
+    if (!pm)
+        return ema_fail(err, EMA_ENOMEM, "tire modes: out of memory");
+    double ds = 2.0 * M_PI * p->belt_radius_m / N;
+    ema_status st = EMA_OK;
+    for (int n = 0; n <= max_n; n++) {
+        int whole = n == 0 || 2 * n == N;
+        int members = whole ? 1 : 2;
+        harm h;
+        harm_build(p, &L, sym_q(p, continuous ? 0 : N, n), n > 0, L.rim && n == 1, &h);
+        double lam[HMAX], phi[HMAX * HMAX];
+        harm_solve(&h, lam, phi);
+        int d = h.d;
+        double A = 1.0 / sqrt(ds * (whole ? N : 0.5 * N));
+        for (int k = 0; k < d; k++) {
+            double W = phi[h.iw + k * d], Vc = phi[h.ic + k * d];
+            double Xr = h.ix >= 0 ? phi[h.ix + k * d] : 0.0, big = 0.0;
+            for (int i = 0; i < d; i++)
+                big = fmax(big, fabs(phi[i + k * d]) * sqrt(h.M[i]));
+            if (fmax(fabs(W) * sqrt(h.M[h.iw]), fabs(Vc) * sqrt(h.M[h.ic])) < 1e-9 * big &&
+                fabs(Xr) < 1e-9 * big)
+                continue;
+            double sign = (fabs(W) > 1e-12 * big ? W : Vc) < 0 ? -1.0 : 1.0;
+            for (int mb = 0; mb < members; mb++) {
+                pmode *q = &pm[count];
+                q->shape = ema_calloc(n_exp, sizeof(double));
+                if (!q->shape) {
+                    st = ema_fail(err, EMA_ENOMEM, "tire modes: out of memory");
+                    goto done;
+                }
+                count++;
+                q->f_hz = l_hz(lam[k]);
+                q->n = n;
+                q->member = mb;
+                q->family = W * Vc < 0 ? 1 : 0;
+                for (int i = 0; i < N; i++) {
+                    double th = 2.0 * M_PI * (double)n * i / N;
+                    double c = mb ? sin(th) : cos(th);
+                    q->shape[i] = sign * A * W * c;
+                    q->shape[N + i] = sign * A * Vc * c;
+                }
+                if (L.rim)
+                    q->shape[2 * N] = mb == 0 ? sign * A * Xr : 0.0;
+            }
+        }
+    }
+    st = fill_set(p, N, L.rim, pm, count, out, err);
+done:
+    free_pmodes(pm, count);
+    return st;
+}
+
+/* dense modes of any model */
+static ema_status dense_modes(const ema_tire_params *p, int N, int max_n, ema_mode_set **out,
+                              ema_error *err)
+{
+    layout L;
+    get_layout(p, N, &L);
+    size_t nd = L.n_dof, NN = (size_t)N, n_exp = 2 * NN + (L.rim ? 1 : 0);
+    size_t v_c = NN * (size_t)(1 + (L.extra ? 1 : 0)) + (size_t)L.c * NN;
+    size_t X = NN * (size_t)(1 + (L.extra ? 1 : 0) + L.J);
+    double *K = ema_calloc(nd * nd, sizeof *K), *Z = ema_calloc(nd * nd, sizeof *Z);
+    double *m = ema_calloc(nd, sizeof *m), *w = ema_calloc(nd, sizeof *w);
+    lapack_int *isuppz = ema_calloc(2 * nd, sizeof *isuppz);
+    double *ct = ema_calloc(NN * (NN / 2 + 1), sizeof *ct);
+    double *st_ = ema_calloc(NN * (NN / 2 + 1), sizeof *st_);
+    pmode *pm = ema_calloc(nd, sizeof *pm);
+    size_t count = 0;
+    ema_status st = EMA_OK;
+    if (!K || !Z || !m || !w || !isuppz || !ct || !st_ || !pm) {
+        st = ema_fail(err, EMA_ENOMEM, "tire FD eigenproblem of %zu DOF: out of memory", nd);
+        goto done;
+    }
+    if ((st = ema_tire_effect_assemble(p, N, K, nd, m, err)))
+        goto done;
+    for (size_t j = 0; j < nd; j++)
+        for (size_t i = 0; i <= j; i++)
+            K[i + j * nd] /= sqrt(m[i] * m[j]);
+    lapack_int nfound = 0;
+    lapack_int info = LAPACKE_dsyevr(LAPACK_COL_MAJOR, 'V', 'A', 'U', (lapack_int)nd, K,
+                                     (lapack_int)nd, 0.0, 0.0, 0, 0, 0.0, &nfound, w, Z,
+                                     (lapack_int)nd, isuppz);
+    if (info < 0) {
+        st = ema_fail(err, EMA_EINTERNAL, "dsyevr: argument %d is invalid", (int)-info);
+        goto done;
+    }
+    if (info > 0 || nfound != (lapack_int)nd) {
+        st = ema_fail(err, EMA_ENOCONV, "dsyevr: the eigensolver did not converge (info %d)",
+                      (int)info);
+        goto done;
+    }
+    for (size_t k = 0; k <= NN / 2; k++)
+        for (size_t i = 0; i < NN; i++) {
+            double th = 2.0 * M_PI * (double)k * (double)i / N;
+            ct[i + k * NN] = cos(th);
+            st_[i + k * NN] = sin(th);
+        }
+    for (size_t j = 0; j < nd; j++) {
+        double *z = Z + j * nd, big = 0.0, ex = 0.0;
+        for (size_t i = 0; i < nd; i++) {
+            z[i] /= sqrt(m[i]);
+            big = fmax(big, fabs(z[i]) * sqrt(m[i]));
+        }
+        for (size_t i = 0; i < NN; i++)
+            ex = fmax(ex, fmax(fabs(z[i]) * sqrt(m[i]), fabs(z[v_c + i]) * sqrt(m[v_c + i])));
+        if (L.rim)
+            ex = fmax(ex, fabs(z[X]) * sqrt(m[X]));
+        if (ex < 1e-7 * big)
+            continue; /* no radial motion */
+        /* dominant harmonic of tread and sidewall point */
+        int best = 0;
+        double bp = -1.0;
+        for (size_t k = 0; k <= NN / 2; k++) {
+            double pw = 0.0;
+            for (int s = 0; s < 2; s++) {
+                const double *x = s ? z + v_c : z;
+                double a = 0.0, b = 0.0;
+                for (size_t i = 0; i < NN; i++) {
+                    a += x[i] * ct[i + k * NN];
+                    b += x[i] * st_[i + k * NN];
+                }
+                pw += a * a + b * b;
+            }
+            if (pw > bp * (1.0 + 1e-9)) {
+                bp = pw;
+                best = (int)k;
+            }
+        }
+        if (best > max_n)
+            continue;
+        pmode *q = &pm[count];
+        q->shape = ema_calloc(n_exp, sizeof(double));
+        if (!q->shape) {
+            st = ema_fail(err, EMA_ENOMEM, "tire modes: out of memory");
+            goto done;
+        }
+        count++;
+        q->f_hz = l_hz(w[j]);
+        q->n = best;
+        double dot = 0.0;
+        for (size_t i = 0; i < NN; i++) {
+            q->shape[i] = z[i];
+            q->shape[NN + i] = z[v_c + i];
+            dot += z[i] * z[v_c + i];
+        }
+        if (L.rim)
+            q->shape[2 * NN] = z[X];
+        q->family = dot < 0 ? 1 : 0;
+    }
+    /* degenerate pairs onto cos / sin; orientation; member */
+    for (size_t j = 0; j < count; j++) {
+        pmode *a = &pm[j];
+        int n = a->n;
+        const double *c = ct + (size_t)n * NN, *s = st_ + (size_t)n * NN;
+        double ca = 0, sa = 0;
+        for (size_t i = 0; i < NN; i++) {
+            ca += a->shape[i] * c[i];
+            sa += a->shape[i] * s[i];
+        }
+        if (j + 1 < count && pm[j + 1].n == n && n != 0 && 2 * n != N &&
+            fabs(pm[j + 1].f_hz - a->f_hz) <= 1e-8 * a->f_hz) {
+            pmode *b = &pm[j + 1];
+            double cb = 0, sb = 0;
+            for (size_t i = 0; i < NN; i++) {
+                cb += b->shape[i] * c[i];
+                sb += b->shape[i] * s[i];
+            }
+            double r = hypot(sa, sb);
+            double al = r > 0 ? sb / r : 1.0, be = r > 0 ? -sa / r : 0.0;
+            double ca2 = al * ca + be * cb, sb2 = -be * sa + al * sb;
+            double sga = ca2 < 0 ? -1.0 : 1.0, sgb = sb2 < 0 ? -1.0 : 1.0;
+            for (size_t i = 0; i < n_exp; i++) {
+                double x = a->shape[i], y = b->shape[i];
+                a->shape[i] = sga * (al * x + be * y);
+                b->shape[i] = sgb * (-be * x + al * y);
+            }
+            a->member = 0;
+            b->member = 1;
+            b->family = a->family;
+            j++;
+            continue;
+        }
+        double sg = fabs(ca) >= fabs(sa) ? (ca < 0 ? -1.0 : 1.0) : (sa < 0 ? -1.0 : 1.0);
+        a->member = fabs(ca) >= fabs(sa) ? 0 : 1;
+        for (size_t i = 0; i < n_exp; i++)
+            a->shape[i] *= sg;
+    }
+    st = fill_set(p, N, L.rim, pm, count, out, err);
+done:
+    free(K), free(Z), free(m), free(w), free(isuppz), free(ct), free(st_);
+    free_pmodes(pm, count);
+    return st;
+}
+
+ema_status ema_tire_effect_modes(const ema_tire_params *p, int n_segments, ema_tire_solver solver,
+                                 int max_wavenumber, ema_mode_set **out, ema_error *err)
+{
+    *out = NULL;
+    ema_status st = ema_tire_params_check(p, err);
+    if (st)
+        return st;
+    int N = n_segments;
+    if (N < 3 || N > EMA_TIRE_MAX_SEGMENTS)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected 3..%d", N,
+                        EMA_TIRE_MAX_SEGMENTS);
+    if (max_wavenumber < 0)
+        max_wavenumber = N / 2;
+    if (max_wavenumber > N / 2)
+        return ema_fail(err, EMA_EINVAL,
+                        "max_wavenumber = %d: expected <= n_segments / 2 = %d (n_segments = %d "
+                        "is too small for the wavenumbers asked)", max_wavenumber, N / 2, N);
+    if ((int)solver < EMA_TIRE_SOLVER_DFT || (int)solver > EMA_TIRE_SOLVER_CONTINUOUS)
+        return ema_fail(err, EMA_EINVAL, "solver = %d: expected dft, dense or continuous",
+                        (int)solver);
+    if (!ema_tire_effect_symmetric(p->effect) || solver == EMA_TIRE_SOLVER_DENSE)
+        return dense_modes(p, N, max_wavenumber, out, err);
+    return harmonic_modes(p, N, solver == EMA_TIRE_SOLVER_CONTINUOUS, max_wavenumber, out, err);
+}
