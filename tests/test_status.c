@@ -62,12 +62,49 @@ static void outfile_commit_and_abort(void **state)
     assert_non_null(strstr(err.detail, "/nonexistent-dir/x"));
 }
 
+/* The fast E formatter against printf: same width and layout, same value to the last digit. */
+static void format_e_matches_printf(void **state)
+{
+    (void)state;
+    uint64_t rng = 0x243F6A8885A308D3ULL;
+    const int fmts[3][2] = {{20, 12}, {13, 5}, {25, 16}};
+    int differ = 0;
+    for (int i = 0; i < 200000; i++) {
+        double v;
+        if (i < 8) {
+            const double special[8] = {0.0, -0.0, 1.0, -1.0, 9.9999999999995, 1e-300, 5e299,
+                                       0.1};
+            v = special[i];
+        } else {
+            double mant = ema_test_rand(&rng) * 2 - 1;
+            double ex = floor(ema_test_rand(&rng) * 80 - 40);
+            v = mant * pow(10.0, ex);
+        }
+        for (int f = 0; f < 3; f++) {
+            char a[64], b[64];
+            int na = ema_format_e(a, sizeof a, v, fmts[f][0], fmts[f][1]);
+            int nb = snprintf(b, sizeof b, "%*.*E", fmts[f][0], fmts[f][1], v);
+            assert_int_equal(na, nb);
+            if (strcmp(a, b) != 0) {
+                differ++;
+                /* only in the last digit, by one */
+                double ulp = pow(10.0, floor(log10(fabs(v))) - fmts[f][1]);
+                assert_true(fabs(strtod(a, NULL) - strtod(b, NULL)) <= 1.5 * ulp);
+                assert_int_equal(strlen(a), strlen(b));
+            }
+        }
+    }
+    print_message("# %d of 600000 numbers differ from printf in the last digit\n", differ);
+    assert_true(differ < 600);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(every_status_has_a_distinct_message),
         cmocka_unit_test(detail_and_prefix),
         cmocka_unit_test(outfile_commit_and_abort),
+        cmocka_unit_test(format_e_matches_printf),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

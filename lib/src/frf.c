@@ -2,6 +2,7 @@
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -64,8 +65,10 @@ void ema_frf_estimator_destroy(ema_frf_estimator *e)
     free(e);
 }
 
-ema_status ema_frf_estimator_create(ema_frf_estimator **out, const ema_frf_config *cfg,
-                                    ema_error *err)
+/* sums_only: only the running sums (for averaging over several estimators' hits), no plan or
+ * window buffers; such an estimator cannot take pushes. */
+static ema_status estimator_create(ema_frf_estimator **out, const ema_frf_config *cfg,
+                                   int sums_only, ema_error *err)
 {
     *out = NULL;
     if (!(cfg->fs_hz > 0) || cfg->block_len < 16 || cfg->n_resp < 1 || cfg->n_resp > 4096)
@@ -103,17 +106,25 @@ ema_status ema_frf_estimator_create(ema_frf_estimator **out, const ema_frf_confi
     e->n_lines = khi - klo + 1;
     size_t nl = e->n_lines;
     e->diff_order = ema_calloc(nr, sizeof(int));
+    e->gff = ema_calloc(nl, sizeof(double));
+    e->gxf = ema_calloc(nl * nr, sizeof(double complex));
+    e->gxx = ema_calloc(nl * nr, sizeof(double));
+    if (!e->diff_order || !e->gff || !e->gxf || !e->gxx) {
+        ema_frf_estimator_destroy(e);
+        return ema_fail(err, EMA_ENOMEM, "estimator: out of memory");
+    }
+    if (sums_only) {
+        e->cfg.diff_order = NULL;
+        *out = e;
+        return EMA_OK;
+    }
     e->wf = ema_calloc(n, sizeof(double));
     e->we = ema_calloc(n, sizeof(double));
     e->tbuf = fftw_alloc_real(n);
     e->fbuf = fftw_alloc_complex(e->n_half);
     e->F = ema_calloc(nl, sizeof(double complex));
     e->X = ema_calloc(nl * nr, sizeof(double complex));
-    e->gff = ema_calloc(nl, sizeof(double));
-    e->gxf = ema_calloc(nl * nr, sizeof(double complex));
-    e->gxx = ema_calloc(nl * nr, sizeof(double));
-    if (!e->diff_order || !e->wf || !e->we || !e->tbuf || !e->fbuf || !e->F || !e->X || !e->gff ||
-        !e->gxf || !e->gxx) {
+    if (!e->wf || !e->we || !e->tbuf || !e->fbuf || !e->F || !e->X) {
         ema_frf_estimator_destroy(e);
         return ema_fail(err, EMA_ENOMEM, "estimator: out of memory");
     }
@@ -134,6 +145,12 @@ ema_status ema_frf_estimator_create(ema_frf_estimator **out, const ema_frf_confi
     }
     *out = e;
     return EMA_OK;
+}
+
+ema_status ema_frf_estimator_create(ema_frf_estimator **out, const ema_frf_config *cfg,
+                                    ema_error *err)
+{
+    return estimator_create(out, cfg, 0, err);
 }
 
 void ema_frf_estimator_reset(ema_frf_estimator *e)
@@ -184,7 +201,7 @@ static void set_verdict(ema_hit *hit, ema_hit_verdict v, const char *fmt, ...)
 ema_status ema_frf_estimator_push(ema_frf_estimator *e, const double *force,
                                   const double *const *resp, ema_hit *hit, ema_error *err)
 {
-    if (!force || !resp)
+    if (!force || !resp || !e->plan)
         return ema_fail(err, EMA_EINVAL, "estimator: no data");
     if (hit && hit->verdict != EMA_HIT_OK)
         return EMA_OK;
@@ -511,7 +528,8 @@ static void *worker(void *arg)
             size_t need = r->n_frames + x->cfg.block_len * (1 + x->n_resp);
             if (need > scratch_cap) {
                 free(scratch);
-                scratch = ema_calloc(need, sizeof *scratch);
+                scratch = need <= SIZE_MAX / sizeof *scratch ? malloc(need * sizeof *scratch)
+                                                             : NULL;
                 scratch_cap = scratch ? need : 0;
             }
             st = scratch ? process_recording(x, i, r, est, scratch, &err)
@@ -640,6 +658,14 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
         }
         size_t pre = hits[0].trigger - hits[0].block_start + hits[0].lead_zeros;
         size_t need = pre + (size_t)ceil(fw * fs) + 16;
+        double pulse_s = (double)(hits[0].pulse_end - hits[0].pulse_start) / fs;
+        if (p->force_window_s <= 0 && pulse_s * fs >= (double)bl) {
+            st = ema_fail(err, EMA_EFORMAT,
+                          "%s: force pulse at %.3f s lasts %.3f s, as long as the block: the "
+                          "force channel is clipped or does not return to zero",
+                          c->recordings[0].file, (double)hits[0].trigger / fs, pulse_s);
+            goto done;
+        }
         if (bl < 16 || bl < need) {
             st = ema_fail(err, EMA_EFORMAT,
                           "%s: too short for one block: %zu frames available after the first "
@@ -681,7 +707,7 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
         goto done;
     }
     for (size_t g = 0; g < x.n_groups; g++)
-        if ((st = ema_frf_estimator_create(&x.group[g], &x.cfg, err)))
+        if ((st = estimator_create(&x.group[g], &x.cfg, 1, err)))
             goto done;
     {
         /* recording 0 on this thread, the rest on the workers */

@@ -159,11 +159,16 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
     double lsb = bits > 0 ? ldexp(1.0, -(bits - 1)) : 0.0;
     for (size_t c = 0; c < n_ch; c++) {
         const double *x = chans[c] + h->block_start;
+        /* largest magnitude and how many samples have exactly it, in one pass */
         double xmax = 0;
-        size_t at = 0;
-        for (size_t k = 0; k < span; k++)
-            if (fabs(x[k]) > xmax)
-                xmax = fabs(x[k]), at = k;
+        size_t at = 0, ties = 0;
+        for (size_t k = 0; k < span; k++) {
+            double a = fabs(x[k]);
+            if (a > xmax)
+                xmax = a, at = k, ties = 1;
+            else if (a == xmax)
+                ties++;
+        }
         if (!(xmax > 0))
             continue;
         if (xmax >= full) {
@@ -175,9 +180,6 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
          * only above 256 LSB, where quantisation alone rarely makes such ties */
         if (xmax < 256.0 * lsb)
             continue;
-        size_t ties = 0;
-        for (size_t k = 0; k < span; k++)
-            ties += fabs(x[k]) == xmax;
         if (ties >= 3) {
             reject(h, EMA_HIT_OVERLOAD,
                    "overload: channel %zu clipped (%zu samples at %.6g) from %.4f s", c + 1, ties,

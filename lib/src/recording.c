@@ -61,7 +61,7 @@ static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, s
         return ema_fail(err, EMA_EFORMAT, "%s: no samples (empty or header-only file)", name);
     }
     ema_recording *r = ema_calloc(1, sizeof *r);
-    double *data = ema_calloc(n * nch, sizeof *data);
+    double *data = malloc(n * nch * sizeof *data); /* every value is written below */
     if (!r || !data) {
         free(r);
         free(data);
@@ -71,7 +71,7 @@ static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, s
     for (size_t k = 0; k < n; k++)
         for (size_t c = 0; c < nch; c++) {
             double v = inter[k * nch + c];
-            if (!isfinite(v)) {
+            if (v - v != 0) { /* NaN or infinite */
                 free(r);
                 free(data);
                 free(inter);

@@ -15,6 +15,14 @@
 #include "internal.h"
 
 /* Copy at most width bytes of s, control bytes as blanks; "NONE" when empty. */
+/* One fixed-width E-format number (ema_format_e: printf's "%W.PE" without its cost). */
+static void put_e(FILE *fp, double v, int width, int prec)
+{
+    char b[64];
+    int n = ema_format_e(b, sizeof b, v, width, prec);
+    fwrite(b, 1, (size_t)n, fp);
+}
+
 static void clean(char *dst, size_t width, const char *s)
 {
     size_t k = 0;
@@ -148,7 +156,7 @@ static void put_58(FILE *fp, const ema_uff_58 *r)
             for (size_t j = 0; j < per; j++) {
                 double v = r->even ? r->y[i * per + j]
                            : j == 0 ? r->x[i] : r->y[i * (per - 1) + j - 1];
-                fprintf(fp, "%13.5E", v);
+                put_e(fp, v, 13, 5);
                 if (++col == 6)
                     fputc('\n', fp), col = 0;
             }
@@ -156,19 +164,25 @@ static void put_58(FILE *fp, const ema_uff_58 *r)
             fputc('\n', fp);
     } else if (r->even) {
         for (size_t i = 0; i < total; i++) {
-            fprintf(fp, "%20.12E", r->y[i]);
+            put_e(fp, r->y[i], 20, 12);
             if (i % 4 == 3 || i + 1 == total)
                 fputc('\n', fp);
         }
     } else if (!cplx) {
         for (size_t i = 0; i < r->n; i++) {
-            fprintf(fp, "%13.5E%20.12E", r->x[i], r->y[i]);
+            put_e(fp, r->x[i], 13, 5);
+            put_e(fp, r->y[i], 20, 12);
             if (i % 2 == 1 || i + 1 == r->n)
                 fputc('\n', fp);
         }
     } else {
         for (size_t i = 0; i < r->n; i++)
-            fprintf(fp, "%13.5E%20.12E%20.12E\n", r->x[i], r->y[2 * i], r->y[2 * i + 1]);
+        {
+            put_e(fp, r->x[i], 13, 5);
+            put_e(fp, r->y[2 * i], 20, 12);
+            put_e(fp, r->y[2 * i + 1], 20, 12);
+            fputc('\n', fp);
+        }
     }
     fprintf(fp, "%6d\n", -1);
 }

@@ -133,3 +133,67 @@ const char *ema_direction_name(int code)
     default: return "unknown";
     }
 }
+
+int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
+{
+    static const double p10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,
+                                 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18};
+    double a = fabs(v);
+    if (!isfinite(v) || prec < 0 || prec > 14 || (a != 0 && (a < 1e-280 || a > 1e280)))
+        return snprintf(buf, cap, "%*.*E", width, prec, v);
+    unsigned long long digits = 0;
+    int e = 0;
+    if (a != 0) {
+        e = (int)floor(log10(a));
+        for (int tries = 0; tries < 3; tries++) {
+            int k = prec - e; /* digits = round(a * 10^k) */
+            double s = a;
+            if (k >= 0) {
+                while (k > 18)
+                    s *= 1e18, k -= 18;
+                s *= p10[k];
+            } else {
+                int q = -k;
+                while (q > 18)
+                    s /= 1e18, q -= 18;
+                s /= p10[q];
+            }
+            digits = (unsigned long long)llround(s);
+            if (digits >= (unsigned long long)p10[prec + 1])
+                e++;
+            else if (digits < (unsigned long long)p10[prec])
+                e--;
+            else
+                break;
+        }
+    }
+    char tmp[48];
+    int n = 0;
+    if (v < 0 || (v == 0 && signbit(v)))
+        tmp[n++] = '-';
+    char dig[24];
+    for (int i = prec; i >= 0; i--) {
+        dig[i] = (char)('0' + digits % 10);
+        digits /= 10;
+    }
+    tmp[n++] = dig[0];
+    if (prec > 0) {
+        tmp[n++] = '.';
+        for (int i = 1; i <= prec; i++)
+            tmp[n++] = dig[i];
+    }
+    tmp[n++] = 'E';
+    tmp[n++] = e < 0 ? '-' : '+';
+    int ae = e < 0 ? -e : e;
+    if (ae >= 100)
+        tmp[n++] = (char)('0' + ae / 100);
+    tmp[n++] = (char)('0' + (ae / 10) % 10);
+    tmp[n++] = (char)('0' + ae % 10);
+    int pad = width > n ? width - n : 0;
+    if ((size_t)(pad + n) + 1 > cap)
+        return snprintf(buf, cap, "%*.*E", width, prec, v);
+    memset(buf, ' ', (size_t)pad);
+    memcpy(buf + pad, tmp, (size_t)n);
+    buf[pad + n] = '\0';
+    return pad + n;
+}
