@@ -34,7 +34,8 @@ ema_modal_config ema_modal_config_default(void)
 ema_select_config ema_select_config_default(void)
 {
     ema_select_config c;
-    c.min_class = EMA_POLE_STABLE;
+    c.min_class = EMA_POLE_FREQ_DAMP;
+    c.min_stable = 1;
     c.cluster_tol = 0.002;
     c.min_fraction = 0.25;
     return c;
@@ -244,6 +245,8 @@ void ema_modal_mpc_mpd(const double complex *v, size_t n, double *mpc, double *m
     }
     double disc = sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
     *mpc = (2 * disc / tr) * (2 * disc / tr);
+    if (*mpc > 1.0) /* rounding of a perfectly collinear shape */
+        *mpc = 1.0;
     double th0 = 0.5 * atan2(2 * sxy, sxx - syy), acc = 0;
     for (size_t i = 0; i < n; i++) {
         double a = cabs(v[i]);
@@ -343,47 +346,86 @@ static double median(double *v, size_t n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-/* Clusters of poles of at least class min_class; appends representatives to lam. */
+/* Clusters of poles of at least class min_class; appends representatives to lam. Poles are
+ * taken in order of frequency; each joins the cluster whose current centre (mean pole) is
+ * nearest, when |lambda - centre| <= cluster_tol |centre| (a distance in the complex plane, so
+ * that frequency and damping both count), else it starts a new cluster. */
 static ema_status select_clusters(const ema_stab_diagram *d, const ema_select_config *c,
-                                  int min_class, double complex *lam, size_t *n_out)
+                                  int min_class, size_t min_stable, double complex *lam,
+                                  size_t *n_out)
 {
-    size_t n = 0;
+    size_t n = 0, np = d->n_poles ? d->n_poles : 1;
     *n_out = 0;
-    const ema_pole **p = ema_calloc(d->n_poles ? d->n_poles : 1, sizeof *p);
-    double *re = ema_calloc(2 * (d->n_poles ? d->n_poles : 1), sizeof *re);
+    const ema_pole **p = ema_calloc(np, sizeof *p);
+    double *re = ema_calloc(2 * np, sizeof *re);
+    size_t *of = ema_calloc(np, sizeof *of), *cnt = ema_calloc(np, sizeof *cnt);
+    double complex *sum = ema_calloc(np, sizeof *sum);
     unsigned char *seen = ema_calloc((size_t)d->order_max + 2, 1);
-    if (!p || !re || !seen) {
-        free(p), free(re), free(seen);
-        return EMA_ENOMEM;
+    ema_status st = EMA_OK;
+    if (!p || !re || !seen || !of || !cnt || !sum) {
+        st = EMA_ENOMEM;
+        goto done;
     }
-    double *im = re + d->n_poles;
+    double *im = re + np;
     for (size_t i = 0; i < d->n_poles; i++)
         if (d->poles[i].cls >= min_class)
             p[n++] = &d->poles[i];
     qsort(p, n, sizeof *p, cmp_pole_freq);
+    size_t nc = 0, first_open = 0;
+    for (size_t i = 0; i < n; i++) {
+        double complex l = p[i]->lambda;
+        size_t best = SIZE_MAX;
+        double bd = INFINITY;
+        for (size_t k = first_open; k < nc; k++) {
+            double complex ctr = sum[k] / (double)cnt[k];
+            double dd = cabs(l - ctr);
+            if (dd <= c->cluster_tol * cabs(ctr) && dd < bd)
+                bd = dd, best = k;
+        }
+        /* Clusters far below the current frequency can no longer be reached. */
+        while (first_open < nc &&
+               cimag(sum[first_open]) / (double)cnt[first_open] <
+                   cimag(l) * (1 - 4 * c->cluster_tol - 0.5))
+            first_open++;
+        if (best == SIZE_MAX) {
+            best = nc++;
+            sum[best] = 0;
+            cnt[best] = 0;
+        }
+        sum[best] += l;
+        cnt[best]++;
+        of[i] = best;
+    }
     size_t need = (size_t)ceil(c->min_fraction * (double)d->n_orders - 1e-9);
     if (need < 1)
         need = 1;
-    size_t i = 0;
-    while (i < n) {
-        size_t a = i++;
-        while (i < n && p[i]->frequency_hz - p[i - 1]->frequency_hz <=
-                            c->cluster_tol * p[i - 1]->frequency_hz)
-            i++;
+    for (size_t k = 0; k < nc; k++) {
         memset(seen, 0, (size_t)d->order_max + 2);
-        size_t orders = 0;
-        for (size_t j = a; j < i; j++) {
+        size_t orders = 0, m = 0, stable = 0;
+        for (size_t j = 0; j < n; j++) {
+            if (of[j] != k)
+                continue;
+            stable += p[j]->cls == EMA_POLE_STABLE;
             int o = p[j]->order;
             if (o >= 0 && o <= d->order_max + 1 && !seen[o])
                 seen[o] = 1, orders++;
-            re[j - a] = creal(p[j]->lambda);
-            im[j - a] = cimag(p[j]->lambda);
+            re[m] = creal(p[j]->lambda);
+            im[m] = cimag(p[j]->lambda);
+            m++;
         }
-        if (orders >= need)
-            lam[(*n_out)++] = median(re, i - a) + I * median(im, i - a);
+        if (orders >= need && stable >= min_stable)
+            lam[(*n_out)++] = median(re, m) + I * median(im, m);
     }
-    free(p), free(re), free(seen);
-    return EMA_OK;
+    /* Representatives in order of frequency. */
+    for (size_t i = 1; i < *n_out; i++)
+        for (size_t j = i; j > 0 && cimag(lam[j]) < cimag(lam[j - 1]); j--) {
+            double complex t = lam[j];
+            lam[j] = lam[j - 1];
+            lam[j - 1] = t;
+        }
+done:
+    free(p), free(re), free(seen), free(of), free(cnt), free(sum);
+    return st;
 }
 
 ema_status ema_stab_select(const ema_stab_diagram *d, const ema_select_config *cfg,
@@ -394,6 +436,9 @@ ema_status ema_stab_select(const ema_stab_diagram *d, const ema_select_config *c
         cfg = &def;
     *lambda = NULL;
     *n_out = 0;
+    if (cfg->min_class < EMA_POLE_NEW || cfg->min_class > EMA_POLE_STABLE || cfg->min_stable < 0)
+        return ema_fail(err, EMA_EINVAL, "selection: min_class %d, min_stable %d: expected 0..3 "
+                        "and >= 0", cfg->min_class, cfg->min_stable);
     if (!(cfg->cluster_tol > 0) || !(cfg->min_fraction > 0 && cfg->min_fraction <= 1))
         return ema_fail(err, EMA_EINVAL, "selection: cluster_tol %g, min_fraction %g: expected "
                         "> 0 and in (0, 1]", cfg->cluster_tol, cfg->min_fraction);
@@ -401,13 +446,15 @@ ema_status ema_stab_select(const ema_stab_diagram *d, const ema_select_config *c
     if (!lam)
         return ema_fail(err, EMA_ENOMEM, "pole selection: out of memory");
     size_t n = 0;
-    for (int cls = cfg->min_class; cls >= EMA_POLE_FREQ_DAMP || cls == cfg->min_class; cls--) {
-        if (select_clusters(d, cfg, cls, lam, &n)) {
+    /* With the requirement of stable poles first; without it when that leaves nothing. */
+    for (int pass = 0; pass < 2 && n == 0; pass++) {
+        size_t ms = pass == 0 ? (size_t)cfg->min_stable : 0;
+        if (pass == 1 && cfg->min_stable == 0)
+            break;
+        if (select_clusters(d, cfg, cfg->min_class, ms, lam, &n)) {
             free(lam);
             return ema_fail(err, EMA_ENOMEM, "pole selection: out of memory");
         }
-        if (n > 0 || cls <= EMA_POLE_NEW)
-            break;
     }
     if (n == 0) {
         free(lam);
