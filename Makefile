@@ -2,7 +2,8 @@
 # the whole chain on the shipped sample data. Missing Debian packages are installed when run as root.
 BUILD ?= build
 DEBIAN_PACKAGES = meson ninja-build pkg-config gcc libc6-dev libfftw3-dev liblapacke-dev \
-  libsndfile1-dev libjansson-dev libcmocka-dev libplplot-dev plplot-driver-cairo
+  libsndfile1-dev libjansson-dev libcmocka-dev libplplot-dev plplot-driver-cairo \
+  libopenblas0-pthread
 EMA = $(BUILD)/tools/ema
 DEMO_OUT ?= demo-out
 
