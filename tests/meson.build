@@ -57,6 +57,7 @@ foreach name, spec : cli_tests
   endif
 endforeach
 if fs.exists('bad-input/run.sh')
-  test('bad-input', sh, args: [files('bad-input/run.sh')], suite: ['bad-input'], timeout: 600,
-    protocol: 'tap', env: test_env, depends: [ema_exe])
+  mkwav = executable('mkwav', 'bad-input/mkwav.c', dependencies: [sndfile_dep, m_dep])
+  test('bad-input', sh, args: [files('bad-input/run.sh'), mkwav.full_path()], suite: ['bad-input'],
+    timeout: 600, protocol: 'tap', env: test_env, depends: [ema_exe, mkwav])
 endif
