@@ -32,6 +32,9 @@ static errs identify(const ema_frf_set *s, const test_model *m, const ema_modal_
     ema_mode_set *ms = NULL;
     assert_int_equal(ema_modal_modes(s, fit, plscf ? "plscf" : "lsce", &ms, &err), EMA_OK);
     errs e = {0, 0, 1, 0, ms->n_modes};
+    for (size_t k = 0; k < ms->n_modes; k++)
+        print_message("# found %.3f Hz, zeta %.5f, MPC %.3f\n", ms->modes[k].frequency_hz,
+                      ms->modes[k].damping_ratio, ms->modes[k].mpc);
     for (size_t r = 0; r < m->n_modes; r++) {
         if (m->f_hz[r] < d->band_hz[0] || m->f_hz[r] > d->band_hz[1])
             continue;

@@ -112,6 +112,17 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
     }
     size_t m = 1, n_resp = nf;
     if (cfg.polyreference && find_grid(set, &g) && g.n_ref > 1 && g.n_resp > 1) {
+        /* By reciprocity (H_ij = H_ji) either side of the grid can be the matrix dimension:
+         * the smaller one is, the larger one gives the rows (a roving hammer over many points
+         * with a few accelerometers has its responses as the polyreference dimension). */
+        if (g.n_resp < g.n_ref) {
+            size_t *t = g.resp_of;
+            g.resp_of = g.ref_of;
+            g.ref_of = t;
+            size_t tn = g.n_resp;
+            g.n_resp = g.n_ref;
+            g.n_ref = tn;
+        }
         m = g.n_ref;
         n_resp = g.n_resp;
     } else {
@@ -250,14 +261,17 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
     va = ema_calloc(vrows * Pmax, sizeof *va);
     vb = ema_calloc(vrows * nv, sizeof *vb);
     double complex *C = ema_calloc(Pmax * m, sizeof *C);
+    double complex *zin = ema_calloc(Pmax, sizeof *zin), *vin = ema_calloc(Pmax * nv, sizeof *vin);
+    size_t *idx = ema_calloc(Pmax, sizeof *idx);
+    const double band_lo = ema_frf_set_freq(set, k0), band_hi = ema_frf_set_freq(set, k0 + N - 1);
     /* The mode-vector fit reads y_v (reference q) at column v*m+q with stride L: Y's layout. */
-    if (!comp || !z || !lam || !vec || !va || !vb || !C) {
-        free(C);
+    if (!comp || !z || !lam || !vec || !va || !vb || !C || !zin || !vin || !idx) {
+        free(C), free(zin), free(vin), free(idx);
         st = ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
         goto done;
     }
     if ((st = ema_diag_begin(&bld, "lsce", set, &cfg, k0, N, nv, err))) {
-        free(C);
+        free(C), free(zin), free(vin), free(idx);
         goto done;
     }
     bld.d->order_max = 0;
@@ -286,7 +300,7 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
         if (info != 0) {
             if (info < 0) {
                 st = ema_fail(err, EMA_EINTERNAL, "LSCE: eigenvalues failed (info %d)", (int)info);
-                free(C);
+                free(C), free(zin), free(vin), free(idx);
                 goto done;
             }
             continue;
@@ -298,13 +312,26 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
                 ang += TWO_PI;
             lam[r] = log(cabs(zr)) / dt + I * (ang / dt + w_lo);
         }
-        mode_vectors(z, P, Y, L, nv, va, vb, vec);
+        {
+            /* Least-squares amplitudes over the (virtual) FRFs, for the poles inside the band
+             * only (the others would leave fewer samples than unknowns at high orders). */
+            size_t np = 0;
+            for (size_t r = 0; r < P; r++) {
+                double fd = cimag(lam[r]) / TWO_PI;
+                if (creal(lam[r]) < 0 && fd >= band_lo && fd <= band_hi && isfinite(fd))
+                    zin[np] = z[r], idx[np++] = r;
+            }
+            mode_vectors(zin, np, Y, L, nv, va, vb, vin);
+            memset(vec, 0, P * nv * sizeof *vec);
+            for (size_t r = 0; r < np; r++)
+                memcpy(vec + idx[r] * nv, vin + r * nv, nv * sizeof *vec);
+        }
         if ((st = ema_diag_push_order(&bld, set, &cfg, (int)p, lam, vec, P, err))) {
-            free(C);
+            free(C), free(zin), free(vin), free(idx);
             goto done;
         }
     }
-    free(C);
+    free(C), free(zin), free(vin), free(idx);
     if (bld.d->order_max == 0)
         bld.d->order_max = cfg.order_min;
     st = ema_diag_end(&bld, &cfg, out, err);

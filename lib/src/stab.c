@@ -396,7 +396,22 @@ static ema_status select_clusters(const ema_stab_diagram *d, const ema_select_co
         cnt[best]++;
         of[i] = best;
     }
-    size_t need = (size_t)ceil(c->min_fraction * (double)d->n_orders - 1e-9);
+    /* Orders counted: the upper half of those computed (a pole that stands for two close
+     * modes at low orders is gone once the order resolves them; a mode's poles persist). */
+    int o_half = INT32_MAX;
+    {
+        size_t seen_n = 0, half = (d->n_orders + 1) / 2;
+        memset(seen, 0, (size_t)d->order_max + 2);
+        for (size_t i = 0; i < d->n_poles; i++) {
+            int o = d->poles[i].order;
+            if (o >= 0 && o <= d->order_max + 1)
+                seen[o] = 1;
+        }
+        for (int o = d->order_max + 1; o >= 0 && seen_n < half; o--)
+            if (seen[o])
+                seen_n++, o_half = o;
+    }
+    size_t need = (size_t)ceil(c->min_fraction * (double)((d->n_orders + 1) / 2) - 1e-9);
     if (need < 1)
         need = 1;
     for (size_t k = 0; k < nc; k++) {
@@ -407,7 +422,7 @@ static ema_status select_clusters(const ema_stab_diagram *d, const ema_select_co
                 continue;
             stable += p[j]->cls == EMA_POLE_STABLE;
             int o = p[j]->order;
-            if (o >= 0 && o <= d->order_max + 1 && !seen[o])
+            if (o >= o_half && o <= d->order_max + 1 && !seen[o])
                 seen[o] = 1, orders++;
             re[m] = creal(p[j]->lambda);
             im[m] = cimag(p[j]->lambda);

@@ -103,10 +103,13 @@ EMA_API const char *ema_pole_class_name(int cls);
 
 /* Settings of the automatic pole selection. Start from ema_select_config_default(). */
 typedef struct ema_select_config {
-    int min_class;          /* lowest class of pole that takes part (default EMA_POLE_STABLE;
-                               when that gives no cluster, EMA_POLE_FREQ_DAMP is tried) */
-    double cluster_tol;     /* poles sorted by frequency join one cluster while the gap to the
-                               previous pole is at most cluster_tol times its frequency (0.002) */
+    int min_class;          /* lowest class of pole that takes part (default EMA_POLE_FREQ_DAMP) */
+    int min_stable;         /* a cluster must hold at least this many poles of class
+                               EMA_POLE_STABLE, >= 0 (default 1: persistent noise poles have
+                               erratic vectors); when no cluster qualifies, 0 is tried */
+    double cluster_tol;     /* a pole joins the cluster whose mean pole is nearest when
+                               |lambda - mean| <= cluster_tol |mean| (complex plane: frequency
+                               and damping both count), else starts a new one (0.002) */
     double min_fraction;    /* a cluster is a mode when it holds poles of at least this fraction
                                of the orders computed, in (0, 1] (default 0.25) */
 } ema_select_config;
@@ -114,8 +117,9 @@ typedef struct ema_select_config {
 /* Defaults of the fields above. */
 EMA_API ema_select_config ema_select_config_default(void);
 
-/* Automatic selection: cluster the stable poles across orders, keep the clusters present in
- * enough orders; each gives one pole, the medians of its poles' real and imaginary parts.
+/* Automatic selection: cluster the poles of class >= min_class across orders, keep the clusters
+ * present in enough orders and holding min_stable stable poles; each gives one pole, the medians
+ * of its poles' real and imaginary parts.
  * lambda: receives a malloc'ed array of *n_out poles (data poles, as ema_pole.lambda), sorted by
  * frequency; free() it. Returns EMA_OK, EMA_ENOMEM, EMA_ENODATA (no cluster). */
 EMA_API ema_status ema_stab_select(const ema_stab_diagram *d, const ema_select_config *cfg,
