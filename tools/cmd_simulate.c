@@ -49,6 +49,9 @@ static void usage(FILE *out)
             "  --pulse-ms T       nominal contact time, ms (default 2)\n"
             "  --fs HZ            sample rate, Hz (default 2560)\n"
             "  --no-rim           leave out the rim channel (it records only sensor noise)\n"
+            "  --effect NAME      extension of the tire model (docs/tire-model.md, Extensions),\n"
+            "                     its parameters from the file's effect object or the defaults;\n"
+            "                     with rim-flexibility the rim channel records the rim's motion\n"
             "  -q, --quiet        no progress line\n"
             "  --help             this text\n");
 }
@@ -76,7 +79,7 @@ static int parse_double(const char *s, double *out)
 int cmd_simulate(int argc, char **argv)
 {
     enum { O_PARAMS = 256, O_SEED, O_SNR, O_HITS, O_DOUBLE, O_OVER, O_POINTS, O_SEGMENTS,
-           O_PULSE, O_PULSE_MS, O_FS, O_NO_RIM, O_HELP };
+           O_PULSE, O_PULSE_MS, O_FS, O_NO_RIM, O_HELP, O_EFFECT };
     static const struct option opts[] = {
         {"params", required_argument, NULL, O_PARAMS}, {"output", required_argument, NULL, 'o'},
         {"seed", required_argument, NULL, O_SEED},     {"snr-db", required_argument, NULL, O_SNR},
@@ -88,8 +91,9 @@ int cmd_simulate(int argc, char **argv)
         {"pulse", required_argument, NULL, O_PULSE},
         {"pulse-ms", required_argument, NULL, O_PULSE_MS},
         {"fs", required_argument, NULL, O_FS},         {"no-rim", no_argument, NULL, O_NO_RIM},         {"quiet", no_argument, NULL, 'q'},
-        {"help", no_argument, NULL, O_HELP},           {NULL, 0, NULL, 0}};
-    const char *params_path = NULL, *out_dir = NULL;
+        {"help", no_argument, NULL, O_HELP},           {"effect", required_argument, NULL, O_EFFECT},
+        {NULL, 0, NULL, 0}};
+    const char *params_path = NULL, *out_dir = NULL, *effect = NULL;
     size_t points = 34, segments = 102, v;
     int quiet = 0, no_rim = 0;
     ema_simulate_config cfg;
@@ -153,6 +157,7 @@ int cmd_simulate(int argc, char **argv)
                 return cli_usage(cmd, "--fs '%s': expected a number", optarg);
             break;
         case O_NO_RIM: no_rim = 1; break;
+        case O_EFFECT: effect = optarg; break;
         case O_HELP: usage(stdout); return 0;
         default: return cli_usage(cmd, "unknown option");
         }
@@ -175,6 +180,10 @@ int cmd_simulate(int argc, char **argv)
     ema_tire_params p;
     if (ema_tire_params_read(params_path, &p, &err))
         return cli_fail(cmd, &err);
+    if (effect && ema_tire_effect_parse(effect, &p.effect))
+        return cli_usage(cmd, "--effect '%s': expected baseline, sidewall-distributed-mass, "
+                         "sidewall-shear-coupling, rim-flexibility, tread-rotary-inertia, "
+                         "tangential-stiffness, nonuniformity or sensor-mass", effect);
     ema_mode_set *set = NULL;
     if (ema_tire_modes(&p, (int)segments, EMA_TIRE_SOLVER_DFT, -1, &set, &err)) {
         cli_error(cmd, "%s: %s", params_path, ema_error_detail(&err));
@@ -204,6 +213,8 @@ int cmd_simulate(int argc, char **argv)
     pts[points + 1] = (ema_point){201, "R", "rim", 0.0, EMA_DIR_RADIAL};
     node[points] = 101, set_node[points] = EMA_TIRE_SIDEWALL_NODE0;
     node[points + 1] = 201, set_node[points + 1] = 0; /* the rim is fixed */
+    if (ema_tire_effect_rim_moves(&p))
+        set_node[points + 1] = EMA_TIRE_RIM_NODE; /* unless it is flexibly mounted */
     const int resp[3] = {1, 101, 201};
     ema_simulate_layout layout = {n_pts, pts, no_rim ? 2 : 3, resp, points, exc};
 

@@ -44,6 +44,20 @@ static int parse_double(const char *s, double *out)
     return 0;
 }
 
+/* --effect NAME: switch the extension on (its parameters from the file, else the defaults) */
+static int apply_effect(const char *cmd, const char *name, ema_tire_params *p)
+{
+    if (!name)
+        return 0;
+    ema_tire_effect e;
+    if (ema_tire_effect_parse(name, &e))
+        return cli_usage(cmd, "--effect '%s': expected baseline, sidewall-distributed-mass, "
+                         "sidewall-shear-coupling, rim-flexibility, tread-rotary-inertia, "
+                         "tangential-stiffness, nonuniformity or sensor-mass", name);
+    p->effect = e;
+    return 0;
+}
+
 static int load_params(const char *cmd, const char *path, ema_tire_params *p)
 {
     ema_error err;
@@ -70,6 +84,8 @@ static void usage_predict(FILE *out)
             "  --max-n K         highest wavenumber, <= N/2 (default 10)\n"
             "  --continuous      closed form of the continuous model, sampled at the N nodes\n"
             "  --dense           assemble and solve the 2N x 2N eigenproblem (LAPACK dsyevr)\n"
+            "  --effect NAME     extension of the model (docs/tire-model.md, Extensions), its\n"
+            "                    parameters from the file's effect object or the defaults\n"
             "  -o, --output F    write the modes as ema-modes-1 JSON ('-' = stdout)\n"
             "  -q, --quiet       no table\n"
             "  -h, --help        this text\n"
@@ -85,8 +101,8 @@ static int cmd_predict(int argc, char **argv)
         {"max-n", required_argument, 0, 'k'},  {"continuous", no_argument, 0, 'c'},
         {"dense", no_argument, 0, 'd'},        {"output", required_argument, 0, 'o'},
         {"quiet", no_argument, 0, 'q'},        {"help", no_argument, 0, 'h'},
-        {0, 0, 0, 0}};
-    const char *params = NULL, *output = NULL;
+        {"effect", required_argument, 0, 'E'}, {0, 0, 0, 0}};
+    const char *params = NULL, *output = NULL, *effect = NULL;
     int N = 100, max_n = 10, quiet = 0;
     ema_tire_solver solver = EMA_TIRE_SOLVER_DFT;
     int c;
@@ -104,6 +120,7 @@ static int cmd_predict(int argc, char **argv)
             break;
         case 'c': solver = EMA_TIRE_SOLVER_CONTINUOUS; break;
         case 'd': solver = EMA_TIRE_SOLVER_DENSE; break;
+        case 'E': effect = optarg; break;
         case 'o': output = optarg; break;
         case 'q': quiet = 1; break;
         case 'h': usage_predict(stdout); return 0;
@@ -118,7 +135,7 @@ static int cmd_predict(int argc, char **argv)
         return cli_usage(cmd, "--max-n %d: expected 0..N/2 = %d", max_n, N / 2);
     ema_tire_params p;
     int rc = load_params(cmd, params, &p);
-    if (rc)
+    if (rc || (rc = apply_effect(cmd, effect, &p)))
         return rc;
     ema_error err;
     ema_mode_set *ms;
@@ -179,6 +196,7 @@ static void usage_frf(FILE *out)
             "  --direct          solve (K + i w C - w^2 M) x = f per line instead of modal\n"
             "                    superposition (slower, same result)\n"
             "  --binary          write UFF 58b instead of ASCII 58\n"
+            "  --effect NAME     extension of the model (docs/tire-model.md, Extensions)\n"
             "  -o, --output F    output UFF file\n"
             "  -h, --help        this text\n");
 }
@@ -219,8 +237,8 @@ static int cmd_frf_tire(int argc, char **argv)
         {"type", required_argument, 0, 't'},   {"direct", no_argument, 0, 'D'},
         {"binary", no_argument, 0, 'B'},       {"output", required_argument, 0, 'o'},
         {"quiet", no_argument, 0, 'q'},        {"help", no_argument, 0, 'h'},
-        {0, 0, 0, 0}};
-    const char *params = NULL, *output = NULL;
+        {"effect", required_argument, 0, 'E'}, {0, 0, 0, 0}};
+    const char *params = NULL, *output = NULL, *effect = NULL;
     int N = 100, binary = 0;
     double lo = 0.0, hi = 400.0, df = 0.25;
     double ex[MAX_POINTS], rs[MAX_POINTS];
@@ -265,6 +283,7 @@ static int cmd_frf_tire(int argc, char **argv)
             break;
         case 'D': cfg.method = EMA_TIRE_FRF_DIRECT; break;
         case 'B': binary = 1; break;
+        case 'E': effect = optarg; break;
         case 'o': output = optarg; break;
         case 'q': break;
         case 'h': usage_frf(stdout); return 0;
@@ -285,7 +304,7 @@ static int cmd_frf_tire(int argc, char **argv)
     if (nf > 1e7)
         return cli_usage(cmd, "--band / --df: %.0f lines, expected at most 10^7", nf);
     ema_tire_params p;
-    if ((rc = load_params(cmd, params, &p)))
+    if ((rc = load_params(cmd, params, &p)) || (rc = apply_effect(cmd, effect, &p)))
         return rc;
     cfg.n_excite = n_ex;
     cfg.excite_deg = ex;

@@ -12,4 +12,5 @@
 #include "ema/tire.h"
 #include "ema/tire_fit.h"
 #include "ema/tire_effects.h"
+#include "ema/diagnose.h"
 #endif
