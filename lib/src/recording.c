@@ -27,7 +27,11 @@ static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, s
     if (max_frames == 0)
         max_frames = (size_t)1 << 28;
     size_t nch = (size_t)info->channels;
-    size_t cap = 65536, n = 0;
+    /* Start at 64 Ki samples whatever the channel count the header claims, and grow with the
+     * data actually read: a header is never trusted with an allocation. */
+    size_t cap = 65536 / nch < 64 ? 64 : 65536 / nch, n = 0;
+    if (cap > max_frames)
+        cap = max_frames;
     double *inter = malloc(cap * nch * sizeof *inter);
     if (!inter)
         return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
