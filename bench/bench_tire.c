@@ -26,7 +26,7 @@ int main(void)
         return 1;
     }
     double t_dense = now_s() - t0;
-    printf("dense FD eigenproblem, N = 1000 (2000 DOF, all eigenpairs, dsyevr): %.3f s "
+    printf("dense FD eigenproblem, N = 1000 (2000 DOF, all eigenpairs, dsyevd): %.3f s "
            "(target < 2 s); %zu modes kept, first %.4f Hz\n",
            t_dense, ms->n_modes, ms->modes[0].frequency_hz);
     ema_mode_set_free(ms);

@@ -390,13 +390,12 @@ ema_status ema_tire_fd_modes(const ema_tire_fd *fd, int max_wavenumber, ema_mode
     size_t n2 = 2 * (size_t)N;
     double *K = ema_calloc(n2 * n2, sizeof *K), *Z = ema_calloc(n2 * n2, sizeof *Z);
     double *m = ema_calloc(n2, sizeof *m), *w = ema_calloc(n2, sizeof *w);
-    lapack_int *isuppz = ema_calloc(2 * n2, sizeof *isuppz);
     int *nn = ema_calloc(n2, sizeof *nn), *fam = ema_calloc(n2, sizeof *fam);
     double *buf = fftw_alloc_real(2 * (size_t)N + 2);
     fftw_complex *spec = fftw_alloc_complex((size_t)N / 2 + 1);
     fftw_plan plan = NULL;
     ema_mode_set *ms = NULL;
-    if (!K || !Z || !m || !w || !isuppz || !nn || !fam || !buf || !spec) {
+    if (!K || !Z || !m || !w || !nn || !fam || !buf || !spec) {
         st = ema_fail(err, EMA_ENOMEM, "tire FD eigenproblem of %zu DOF: out of memory", n2);
         goto done;
     }
@@ -406,19 +405,19 @@ ema_status ema_tire_fd_modes(const ema_tire_fd *fd, int max_wavenumber, ema_mode
     for (size_t j = 0; j < n2; j++)
         for (size_t i = 0; i <= j; i++)
             K[i + j * n2] /= sqrt(m[i] * m[j]);
-    lapack_int nfound = 0;
-    lapack_int info = LAPACKE_dsyevr(LAPACK_COL_MAJOR, 'V', 'A', 'U', (lapack_int)n2, K,
-                                     (lapack_int)n2, 0.0, 0.0, 0, 0, 0.0, &nfound, w, Z,
-                                     (lapack_int)n2, isuppz);
+    /* divide and conquer: for all eigenvectors about twice as fast as MRRR (dsyevr) here */
+    lapack_int info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n2, K,
+                                     (lapack_int)n2, w);
     if (info < 0) {
-        st = ema_fail(err, EMA_EINTERNAL, "dsyevr: argument %d is invalid", (int)-info);
+        st = ema_fail(err, EMA_EINTERNAL, "dsyevd: argument %d is invalid", (int)-info);
         goto done;
     }
-    if (info > 0 || nfound != (lapack_int)n2) {
-        st = ema_fail(err, EMA_ENOCONV, "dsyevr: the eigensolver did not converge (info %d)",
+    if (info > 0) {
+        st = ema_fail(err, EMA_ENOCONV, "dsyevd: the eigensolver did not converge (info %d)",
                       (int)info);
         goto done;
     }
+    memcpy(Z, K, n2 * n2 * sizeof *Z);
     for (size_t j = 0; j < n2; j++)
         for (size_t i = 0; i < n2; i++)
             Z[i + j * n2] /= sqrt(m[i]);
@@ -525,7 +524,6 @@ done:
     free(Z);
     free(m);
     free(w);
-    free(isuppz);
     free(nn);
     free(fam);
     ema_mode_set_free(ms);
