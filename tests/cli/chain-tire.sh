@@ -27,7 +27,8 @@ check "virtual hammer test" "$ema" simulate --params "$tmp/p.json" -o "$tmp/camp
 check "campaign files" test -s "$tmp/camp/campaign.json" -a -s "$tmp/camp/hits/T06.flac" \
     -a -s "$tmp/camp/truth.json"
 check "FRFs" "$ema" frf "$tmp/camp/campaign.json" -o "$tmp/frf.uff" -q
-check "modes" "$ema" modes "$tmp/frf.uff" -o "$tmp/modes.json" --band 40:310 --order-max 16 -q
+# polyreference over the 2 responses: order 40 gives 80 poles
+check "modes" "$ema" modes "$tmp/frf.uff" -o "$tmp/modes.json" --band 40:310 --order-max 40 -q
 
 # "frequency_hz" and "damping_ratio" of each mode, one mode per line
 pairs() {
@@ -68,6 +69,48 @@ compare() {
         }' "$tmp/truth.txt"
 }
 check "identified modes are the model's: frequency within 0.2 %, damping within 5 %" compare
+sed 's/^/# /' "$tmp/out.$n"
+
+# The full virtual GL073A test: 34 tread points x (tread, sidewall, rim) responses, default
+# identification settings (polyreference over the 3 responses by reciprocity). Every identified
+# mode is a model mode (0.2 %, 5 %); per family the wavenumbers found within 0.1 % are listed,
+# and at least the same-direction n = 0..9 and opposite-direction n = 5..11 are among them.
+check "full campaign: virtual hammer test" "$ema" simulate --params "$tmp/p.json" -o "$tmp/full" -q
+check "full campaign: FRFs" "$ema" frf "$tmp/full/campaign.json" -o "$tmp/full/frf.uff" -q
+check "full campaign: modes with default settings" "$ema" modes "$tmp/full/frf.uff" \
+    -o "$tmp/full/modes.json" -q
+families() {
+    grep -o '"\(frequency_hz\|damping_ratio\|family\|n\)": [^,}]*' "$1" |
+        awk '{ v = $2; gsub(/"/, "", v) } /frequency_hz/ { f = v } /damping_ratio/ { z = v }
+             /family/ { fam = v } /"n"/ { print f, z, fam, v }'
+}
+compare_full() {
+    families "$tmp/full/truth.json" >"$tmp/full/truth.txt"
+    pairs "$tmp/full/modes.json" >"$tmp/full/found.txt"
+    awk -v found="$tmp/full/found.txt" '
+        BEGIN { while ((getline line < found) > 0) { split(line, a, " "); nf++; ff[nf] = a[1]; fz[nf] = a[2] } }
+        { nt++; tf[nt] = $1; tz[nt] = $2; fam[nt] = $3; wn[nt] = $4 }
+        END {
+            bad = 0
+            for (i = 1; i <= nf; i++) {
+                best = 0
+                for (j = 1; j <= nt; j++)
+                    if (!best || (ff[i] - tf[j])^2 < (ff[i] - tf[best])^2) best = j
+                ef = (ff[i] - tf[best]) / tf[best]; ez = (fz[i] - tz[best]) / tz[best]
+                printf "found %.3f Hz %.4f  model %s n=%d %.3f Hz %.4f  (%+.3f %%, %+.1f %%)\n", ff[i], fz[i], fam[best], wn[best], tf[best], tz[best], 100 * ef, 100 * ez
+                if (ef > 0.002 || ef < -0.002 || ez > 0.05 || ez < -0.05) bad = 1
+                if (ef < 0.001 && ef > -0.001 && ez < 0.05 && ez > -0.05) hit[best] = 1
+            }
+            for (j = 1; j <= nt; j++) {
+                if (hit[j]) list[fam[j]] = list[fam[j]] " " wn[j]
+                need = (fam[j] == "same-direction" && wn[j] <= 9) || (fam[j] == "opposite-direction" && wn[j] >= 5)
+                if (need && !hit[j]) { printf "model mode %s n=%d %.3f Hz not found within 0.1 %%\n", fam[j], wn[j], tf[j]; bad = 1 }
+            }
+            for (f in list) printf "%s: n =%s\n", f, list[f]
+            exit bad
+        }' "$tmp/full/truth.txt"
+}
+check "full campaign: identified modes are the model's; families resolved" compare_full
 sed 's/^/# /' "$tmp/out.$n"
 echo "1..$n"
 exit 0
