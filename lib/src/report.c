@@ -1135,7 +1135,8 @@ static const char *const CSS =
     "h1{font-size:1.7em;margin:24px 0 4px}h2{font-size:1.3em;border-bottom:2px solid #1f5fa8;"
     "padding-bottom:3px;margin-top:36px}h3{font-size:1.05em;margin:18px 0 6px}"
     "table{border-collapse:collapse;margin:8px 0 12px;font-size:0.9em}"
-    "th,td{border:1px solid #c8c8c8;padding:3px 8px;text-align:right;vertical-align:top}"
+    "th,td{border:1px solid #c8c8c8;padding:2px 8px;text-align:right;vertical-align:top}"
+    "td{white-space:nowrap}td.l{white-space:normal}"
     "th{background:#eef3f9}td.l,th.l{text-align:left}tr.rej td{background:#fdeeee}"
     "td.bad{color:#b00020;font-weight:bold}"
     ".note{background:#fff6da;border-left:4px solid #e0a800;padding:6px 10px}"
@@ -1202,13 +1203,27 @@ static ema_status sec_summary(FILE *fp, const ema_campaign *c, json_t *fr, const
     if (!json_is_array(recs))
         return ema_fail(err, EMA_EFORMAT, "%s/frf-report.json: recordings: expected an array",
                         dir);
-    fputs("<h3 id=\"hits\">Hits</h3>\n<table><tr><th class=\"l\">recording</th><th>excitation "
-          "node</th><th>found</th><th>accepted</th><th>rejected</th><th>smallest coherence "
-          "in the band</th><th class=\"l\">hits (trigger time, peak force, verdict)</th></tr>\n",
-          fp);
+    fputs("<h3 id=\"hits\">Hits</h3>\n<table id=\"hit-table\"><tr><th class=\"l\">recording"
+          "</th><th>excitation node</th><th>found</th><th>accepted</th><th>rejected</th><th>peak "
+          "force (N)</th>", fp);
+    size_t n_resp = 0;
+    for (size_t i = 0; i < c->n_channels && n_resp < 16; i++) {
+        if (i == c->force_index)
+            continue;
+        const ema_point *p = ema_campaign_point(c, c->channels[i].node);
+        fputs("<th>min. coherence ", fp);
+        if (p && p->label[0])
+            esc(fp, p->label);
+        else
+            fprintf(fp, "%d", c->channels[i].node);
+        fputs("</th>", fp);
+        n_resp++;
+    }
+    fputs("<th class=\"l\">rejected hits</th></tr>\n", fp);
     size_t total = 0, acc = 0;
     for (size_t i = 0; i < json_array_size(recs); i++) {
         json_t *r = json_array_get(recs, i), *hits = json_object_get(r, "hits");
+        json_t *coh = json_object_get(r, "min_coherence_resp");
         long long nf = json_integer_value(json_object_get(r, "n_found"));
         long long na = json_integer_value(json_object_get(r, "n_accepted"));
         total += (size_t)nf, acc += (size_t)na;
@@ -1216,24 +1231,38 @@ static ema_status sec_summary(FILE *fp, const ema_campaign *c, json_t *fr, const
         esc(fp, json_string_value(json_object_get(r, "file")));
         fprintf(fp, "</td><td>%lld</td><td>%lld</td><td>%lld</td><td>%lld</td>",
                 json_integer_value(json_object_get(r, "excitation_node")), nf, na, nf - na);
-        td_num(fp, "%.4f", json_number_value(json_object_get(r, "min_coherence")));
+        double lo = INFINITY, hi = 0;
+        for (size_t h = 0; h < json_array_size(hits); h++) {
+            double f = fabs(json_number_value(json_object_get(json_array_get(hits, h), "peak_n")));
+            lo = f < lo ? f : lo;
+            hi = f > hi ? f : hi;
+        }
+        if (hi > 0)
+            fprintf(fp, "<td>%.0f &ndash; %.0f</td>", lo, hi);
+        else
+            fputs("<td>-</td>", fp);
+        for (size_t j = 0; j < n_resp; j++)
+            td_num(fp, "%.3f", json_number_value(json_array_get(coh, j)));
         fputs("<td class=\"l\">", fp);
+        int first = 1;
         for (size_t h = 0; h < json_array_size(hits); h++) {
             json_t *o = json_array_get(hits, h);
             const char *v = json_string_value(json_object_get(o, "verdict"));
             const char *why = json_string_value(json_object_get(o, "reason"));
-            int ok = v && strcmp(v, "accepted") == 0;
-            fprintf(fp, "%s%zu: %.3f s, %.0f N, %s", h ? "<br>" : "", h + 1,
-                    json_number_value(json_object_get(o, "trigger_s")),
-                    json_number_value(json_object_get(o, "peak_n")), ok ? "" : "<b>");
+            if (v && strcmp(v, "accepted") == 0)
+                continue;
+            fprintf(fp, "%shit %zu at %.3f s: <b>", first ? "" : "<br>", h + 1,
+                    json_number_value(json_object_get(o, "trigger_s")));
             esc(fp, v);
-            if (!ok && why && *why) {
-                fputs(": ", fp);
+            fputs("</b>", fp);
+            if (why && *why) {
+                fputs(" (", fp);
                 esc(fp, why);
+                fputs(")", fp);
             }
-            fputs(ok ? "" : "</b>", fp);
+            first = 0;
         }
-        fputs("</td></tr>\n", fp);
+        fputs(first ? "-</td></tr>\n" : "</td></tr>\n", fp);
     }
     fprintf(fp, "</table>\n<p>%zu hits found, %zu accepted, %zu rejected.</p>\n", total, acc,
             total - acc);
