@@ -1,0 +1,111 @@
+#!/bin/bash
+# Interrupted runs (SIGINT, SIGTERM) leave no partial output and no temporary file, and never
+# change their inputs: while an output is being written, while the tool computes, and for the
+# multi-file output of `ema simulate`.
+. "$(dirname "$0")/tap.sh"
+# Job control: background runs keep the default SIGINT disposition, as a run at a terminal does
+# (without it bash starts them with SIGINT ignored).
+set -m
+
+# fingerprint DIR: content and modification time of every file under DIR
+fingerprint() {
+    (cd "$1" && find . -type f -print0 | sort -z | xargs -0 -r sha256sum &&
+        find . -type f -printf '%p %T@\n' | sort)
+}
+# wait_for GLOB SECONDS: returns 0 as soon as a path matches GLOB, 1 after SECONDS
+wait_for() {
+    local i
+    for ((i = 0; i < $2 * 100; i++)); do
+        compgen -G "$1" > /dev/null && return 0
+        sleep 0.01
+    done
+    return 1
+}
+# no_leftovers DIR: nothing named *.tmp.* or .tmp-* anywhere under DIR
+no_leftovers() { [ -z "$(find "$1" -name '*.tmp.*' -o -name '.tmp-*')" ]; }
+# status_is PID WANT: waits for PID and compares its exit status
+status_is() { wait "$1"; local rc=$?; [ "$rc" -eq "$2" ] || { echo "# exit status $rc, expected $2"; return 1; }; }
+
+IN=$WORK/inputs
+OUT=$WORK/outputs
+mkdir -p "$IN" "$OUT"
+$EMA tire params -o "$IN/tire.json" || echo "# ema tire params failed"
+$EMA simulate --params "$IN/tire.json" --points 17 --segments 68 -q -o "$IN/sim" ||
+    echo "# ema simulate failed"
+$EMA frf "$IN/sim/campaign.json" -q -o "$IN/frf.uff" || echo "# ema frf failed"
+before=$(fingerprint "$IN")
+resp=$(seq -s, 0 20 340)
+big=(tire frf --params "$IN/tire.json" --excite 0 --respond "$resp" --band 0:400 --df 0.02)
+
+# 1-2: a signal while the output is being written (the temporary file exists)
+for sig in INT TERM; do
+    rm -f "$OUT"/*
+    $EMA "${big[@]}" -o "$OUT/big.uff" 2> "$WORK/bg-err" &
+    pid=$!
+    if wait_for "$OUT/big.uff.tmp.*" 60; then
+        kill -"$sig" "$pid"
+        seen=1
+    else
+        seen=0
+    fi
+    want=$((128 + $(kill -l "$sig")))
+    check "SIG$sig while writing: the signal came while the temporary file existed" [ "$seen" -eq 1 ]
+    check "SIG$sig while writing: the run ends by the signal (exit $want)" status_is "$pid" "$want"
+    check "SIG$sig while writing: no output and no temporary file" \
+        sh -c "[ -z \"\$(ls -A '$OUT')\" ]"
+done
+
+# 3: the same run left alone writes its output (so the checks above can fail)
+rm -f "$OUT"/*
+check "uninterrupted, the same run writes the output" run_ema 0 "${big[@]}" -o "$OUT/big.uff"
+check "uninterrupted: the output is whole (ends with a dataset delimiter)" \
+    sh -c "tail -n 1 '$OUT/big.uff' | grep -Eq '^ +-1\$'"
+check "uninterrupted: no temporary file" no_leftovers "$OUT"
+rm -f "$OUT"/*
+
+# 4-5: ema simulate, interrupted while computing and while writing its files
+$EMA simulate --params "$IN/tire.json" -q -o "$OUT/sim" &
+pid=$!
+sleep 0.3
+kill -INT "$pid"
+check "simulate, SIGINT while computing: exit 130" status_is "$pid" 130
+check "simulate, SIGINT while computing: no file left" \
+    sh -c "[ ! -e '$OUT/sim' ] || [ -z \"\$(find '$OUT/sim' -mindepth 1)\" ]"
+rm -rf "$OUT/sim"
+$EMA simulate --params "$IN/tire.json" -q -o "$OUT/sim" &
+pid=$!
+if wait_for "$OUT/sim/.tmp-simulate.*" 120; then kill -TERM "$pid"; seen=1; else seen=0; fi
+check "simulate, SIGTERM while writing: the signal came while files were being written" \
+    [ "$seen" -eq 1 ]
+check "simulate, SIGTERM while writing: exit 143" status_is "$pid" 143
+check "simulate, SIGTERM while writing: nothing left in the folder" \
+    sh -c "[ -z \"\$(find '$OUT/sim' -mindepth 1)\" ]"
+rm -rf "$OUT/sim"
+
+# 6-7: ema modes and ema frf interrupted while computing
+$EMA modes "$IN/frf.uff" -q --stab-csv "$OUT/stab.csv" --uff55 "$OUT/m.uff" -o "$OUT/m.json" &
+pid=$!
+sleep 0.5
+kill -TERM "$pid"
+check "modes, SIGTERM while computing: exit 143" status_is "$pid" 143
+check "modes, SIGTERM while computing: no output, no temporary file" \
+    sh -c "[ -z \"\$(ls -A '$OUT')\" ]"
+$EMA frf "$IN/sim/campaign.json" -q -j 1 -o "$OUT/f.uff" &
+pid=$!
+sleep 0.1
+kill -INT "$pid"
+wait "$pid"
+rc=$?
+# A run that finished before the signal must have written its whole output; one that did not,
+# nothing.
+if [ "$rc" -eq 0 ]; then
+    check "frf, SIGINT after the end: the output is whole" \
+        sh -c "tail -n 1 '$OUT/f.uff' | grep -Eq '^ +-1\$'"
+else
+    check "frf, SIGINT: exit 130, no output" sh -c "[ $rc -eq 130 ] && [ ! -e '$OUT/f.uff' ]"
+fi
+check "frf, SIGINT: no temporary file" no_leftovers "$OUT"
+
+# every input as it was
+check "no input changed (content and modification time)" [ "$before" = "$(fingerprint "$IN")" ]
+finish
