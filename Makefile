@@ -4,10 +4,12 @@ BUILD ?= build
 DEBIAN_PACKAGES = meson ninja-build pkg-config gcc libc6-dev libfftw3-dev liblapacke-dev \
   libsndfile1-dev libjansson-dev libcmocka-dev libplplot-dev plplot-driver-cairo \
   libopenblas0-pthread
+# Needed by the tests only (the report is opened in headless Chromium; skipped without it).
+TEST_PACKAGES = chromium
 EMA = $(BUILD)/tools/ema
 DEMO_OUT ?= demo-out
 
-.PHONY: all deps build test demo bench clean
+.PHONY: all deps test-deps build test demo bench clean
 
 all: build
 
@@ -30,7 +32,10 @@ $(BUILD)/build.ninja:
 build: deps $(BUILD)/build.ninja
 	ninja -C $(BUILD)
 
-test: build
+test-deps:
+	-@$(MAKE) --no-print-directory deps DEBIAN_PACKAGES="$(TEST_PACKAGES)"
+
+test: build test-deps
 	meson test -C $(BUILD) --print-errorlogs
 
 bench: build
