@@ -12,12 +12,29 @@ not_ok() { n_test=$((n_test + 1)); n_fail=$((n_fail + 1)); echo "not ok $n_test 
 # check NAME COND... : ok when the command COND succeeds
 check() { local name=$1; shift; if "$@"; then ok "$name"; else not_ok "$name" "failed: $*"; fi; }
 
+# input_fingerprint FILE...: content and modification time of each file
+input_fingerprint() { [ $# -eq 0 ] || { sha256sum -- "$@"; stat -c '%n %y %s' -- "$@"; }; }
+
 # run_ema EXPECTED_STATUS ARGS...: runs ema, keeps stdout in $WORK/out, stderr in $WORK/err,
 # returns 0 when the exit status is as expected
+# Every argument that names an existing file (outside the output options) is an input: its content
+# and modification time must be the same after the run.
 run_ema() {
     local want=$1; shift
+    local a prev="" inputs=() before after
+    for a in "$@"; do
+        case $prev in -o|--output|--csv|--md|--pairs|--comac|--plot|--stab|--stab-csv|--uff55|--history) ;;
+            *) [ -f "$a" ] && inputs+=("$a") ;; esac
+        prev=$a
+    done
+    before=$(input_fingerprint "${inputs[@]}")
     $EMA "$@" >"$WORK/out" 2>"$WORK/err"
     local got=$?
+    after=$(input_fingerprint "${inputs[@]}")
+    if [ "$before" != "$after" ]; then
+        echo "# ema $*: an input changed" >&2
+        return 1
+    fi
     if [ "$got" -ne "$want" ]; then
         echo "# ema $*: exit $got, expected $want" >&2
         sed 's/^/# stderr: /' "$WORK/err" | head -5 >&2
