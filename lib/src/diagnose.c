@@ -235,11 +235,13 @@ static void write_evidence(ema_diagnose_result *r)
     if (r->best > 0) {
         const ema_diagnose_candidate *c = &r->cand[r->best];
         const ema_tire_effect_param_info *pi = ema_tire_effect_param(c->effect);
-        ADD("The cause named is %s: with %s = %.4g (relative standard error %.1f %%) the RMS "
+        char se[64] = "standard error not available: the Jacobian is ill-conditioned";
+        if (isfinite(c->effect_rel_std))
+            snprintf(se, sizeof se, "relative standard error %.1f %%", 100.0 * c->effect_rel_std);
+        ADD("The cause named is %s: with %s = %.4g (%s) the RMS "
             "error falls to %.2f %% (x%.1f better), the largest to %.2f %%, AICc by %.1f and the "
             "leave-one-mode-out error from %.2f %% to %.2f %%; ",
-            ema_tire_effect_name(c->effect), pi->symbol, c->effect_value,
-            100.0 * c->effect_rel_std, c->rms_error_pct,
+            ema_tire_effect_name(c->effect), pi->symbol, c->effect_value, se, c->rms_error_pct,
             base->rms_error_pct / fmax(c->rms_error_pct, 1e-12), c->max_error_pct,
             c->aicc - base->aicc, base->cv_rms_error_pct, c->cv_rms_error_pct);
         int fixed = -1;

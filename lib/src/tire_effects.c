@@ -537,7 +537,8 @@ ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, in
         if (p->effect == EMA_TIRE_EFFECT_SENSOR_MASS) {
             /* physical phi(0)^2 = W^2 / (ds S), ds S = pi R (2 pi R for n = 0, N/2) */
             double dsS = (whole ? 2.0 : 1.0) * M_PI * p->belt_radius_m;
-            dc = p->sensor_mass_kg * (W * W + Vc * Vc) / dsS;
+            dc = p->sensor_mass_kg * W * W / dsS;
+            (void)Vc;
         } else if (p->effect == EMA_TIRE_EFFECT_NONUNIFORMITY) {
             int k2 = p->nonuniformity_order;
             int ng = n_segments > 0 ? n_segments : 4 * (k2 + 2 * n) + 8;
@@ -650,8 +651,7 @@ ema_status ema_tire_effect_assemble(const ema_tire_params *p, int N, double *K, 
         m[ii] = mti;
     }
     if (p->effect == EMA_TIRE_EFFECT_SENSOR_MASS) {
-        m[0] += p->sensor_mass_kg;
-        m[v0 + (size_t)L.c * NN] += p->sensor_mass_kg;
+        m[0] += p->sensor_mass_kg; /* tread only: see docs/tire-model.md */
     }
     if (L.rim) {
         kadd(&km, X, X, p->hub_stiffness_n_per_m);

@@ -1,0 +1,198 @@
+/* `ema diagnose`: what the paper's tire model gets wrong on measured modes, which candidate
+ * extension explains it, and how much better the extended model does. */
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "ema/campaign.h"
+#include "ema/diagnose.h"
+#include "ema/uff.h"
+
+static const char *cmd = "diagnose";
+
+static void usage(FILE *out)
+{
+    fprintf(out,
+            "Usage: ema diagnose --measured FILE [--frf FRF.uff] [--campaign C.json]\n"
+            "                    [--effects a,b,...] [--params P.json] [--n-segments N]\n"
+            "                    [--seed S] -o DIAG.json [--md DIAG.md] [-q]\n"
+            "Identify the paper's tire model and every candidate extension on measured modes\n"
+            "(genetic algorithm + Levenberg-Marquardt), score them (RMS and largest error, AICc,\n"
+            "BIC, leave-one-mode-out error), and name the cause when one beats the baseline\n"
+            "decisively (AICc lower by 10 and cross-validated error 1.5 times lower).\n\n"
+            "  --measured FILE   CSV table (family, sections, frequency_hz) or ema-modes-1 file\n"
+            "                    (family and n classified from the shapes; a (family, n) found\n"
+            "                    twice is a split doublet)\n"
+            "  --frf FRF.uff     FRFs (UFF 58): rim/tread response level, resonance levels and\n"
+            "                    anti-resonances as further evidence\n"
+            "  --campaign C.json campaign whose points name the parts (tread, sidewall, rim) of\n"
+            "                    the FRF nodes\n"
+            "  --effects LIST    candidates (default all): sidewall-distributed-mass,\n"
+            "                    sidewall-shear-coupling, rim-flexibility, tread-rotary-inertia,\n"
+            "                    tangential-stiffness, nonuniformity, sensor-mass\n"
+            "  --params P.json   start values and fixed parameters (default GL073A)\n"
+            "  --n-segments N    fit the FD model of N segments instead of the continuous one\n"
+            "  --seed S          genetic algorithm seed (default 1)\n"
+            "  -o, --output F    ema-diagnosis-1 JSON ('-' = stdout)\n"
+            "  --md F            Markdown report with the per-mode table\n"
+            "  -q, --quiet       no summary on stdout\n"
+            "  -h, --help        this text\n");
+}
+
+/* give the FRF set's points the parts of the campaign's points */
+static void parts_from_campaign(ema_frf_set *set, const ema_campaign *camp)
+{
+    for (size_t i = 0; i < set->n_points; i++) {
+        const ema_point *q = ema_campaign_point(camp, set->points[i].node);
+        if (q && q->part[0])
+            snprintf(set->points[i].part, sizeof set->points[i].part, "%s", q->part);
+    }
+}
+
+int cmd_diagnose(int argc, char **argv)
+{
+    enum { O_MEAS = 256, O_FRF, O_CAMP, O_EFF, O_PAR, O_NSEG, O_SEED, O_MD };
+    static const struct option opts[] = {
+        {"measured", required_argument, 0, O_MEAS}, {"frf", required_argument, 0, O_FRF},
+        {"campaign", required_argument, 0, O_CAMP}, {"effects", required_argument, 0, O_EFF},
+        {"params", required_argument, 0, O_PAR},    {"n-segments", required_argument, 0, O_NSEG},
+        {"seed", required_argument, 0, O_SEED},     {"md", required_argument, 0, O_MD},
+        {"output", required_argument, 0, 'o'},      {"quiet", no_argument, 0, 'q'},
+        {"help", no_argument, 0, 'h'},              {0, 0, 0, 0}};
+    const char *meas_path = NULL, *frf_path = NULL, *camp_path = NULL, *effects = NULL;
+    const char *par_path = NULL, *out = NULL, *md = NULL;
+    int quiet = 0;
+    ema_diagnose_config cfg;
+    ema_diagnose_config_default(&cfg);
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:qh", opts, NULL)) != -1) {
+        char *end;
+        switch (c) {
+        case O_MEAS: meas_path = optarg; break;
+        case O_FRF: frf_path = optarg; break;
+        case O_CAMP: camp_path = optarg; break;
+        case O_EFF: effects = optarg; break;
+        case O_PAR: par_path = optarg; break;
+        case O_NSEG: {
+            long v = strtol(optarg, &end, 10);
+            if (end == optarg || *end || (v != 0 && (v < 3 || v > EMA_TIRE_MAX_SEGMENTS)))
+                return cli_usage(cmd, "--n-segments '%s': expected 0 or 3..%d", optarg,
+                                 EMA_TIRE_MAX_SEGMENTS);
+            cfg.n_segments = (int)v;
+            break;
+        }
+        case O_SEED: {
+            unsigned long long v = strtoull(optarg, &end, 10);
+            if (end == optarg || *end)
+                return cli_usage(cmd, "--seed '%s': expected an integer >= 0", optarg);
+            cfg.seed = v;
+            break;
+        }
+        case O_MD: md = optarg; break;
+        case 'o': out = optarg; break;
+        case 'q': quiet = 1; break;
+        case 'h': usage(stdout); return 0;
+        default: return cli_usage(cmd, "unknown option");
+        }
+    }
+    if (optind < argc)
+        return cli_usage(cmd, "unexpected argument '%s'", argv[optind]);
+    if (!meas_path)
+        return cli_usage(cmd, "--measured FILE is required");
+    if (!out)
+        return cli_usage(cmd, "-o DIAG.json is required");
+    if (effects) {
+        cfg.effects = 0;
+        char buf[1024];
+        snprintf(buf, sizeof buf, "%s", effects);
+        for (char *tok = strtok(buf, ","); tok; tok = strtok(NULL, ",")) {
+            ema_tire_effect e;
+            if (ema_tire_effect_parse(tok, &e))
+                return cli_usage(cmd, "--effects: '%s' is not a candidate (sidewall-distributed-"
+                                 "mass, sidewall-shear-coupling, rim-flexibility, tread-rotary-"
+                                 "inertia, tangential-stiffness, nonuniformity, sensor-mass)",
+                                 tok);
+            if (e != EMA_TIRE_EFFECT_NONE)
+                cfg.effects |= 1u << e;
+        }
+    }
+    ema_error err;
+    ema_error_clear(&err);
+    if (par_path) {
+        if (ema_tire_params_read(par_path, &cfg.start, &err))
+            return cli_fail(cmd, &err);
+        cfg.start.effect = EMA_TIRE_EFFECT_NONE;
+    }
+    ema_tire_measured *meas = NULL;
+    if (ema_tire_measured_read(meas_path, &meas, &err))
+        return cli_fail(cmd, &err);
+    int rc = EXIT_RUNTIME;
+    ema_diagnose_frf_evidence ev;
+    int have_ev = 0;
+    ema_diagnose_result *res = NULL;
+    if (frf_path) {
+        ema_frf_set *set = NULL;
+        if (ema_uff_read_frf_set(frf_path, &set, &err))
+            goto fail;
+        if (camp_path) {
+            ema_campaign *camp = NULL;
+            if (ema_campaign_read(camp_path, &camp, &err)) {
+                ema_frf_set_free(set);
+                goto fail;
+            }
+            parts_from_campaign(set, camp);
+            ema_campaign_free(camp);
+        }
+        ema_status st = ema_diagnose_frf_evidence_compute(set, meas, &ev, &err);
+        ema_frf_set_free(set);
+        if (st) {
+            cli_error(cmd, "%s: %s", frf_path, ema_error_detail(&err));
+            goto done;
+        }
+        have_ev = 1;
+    }
+    if (ema_diagnose_run(meas, have_ev ? &ev : NULL, &cfg, &res, &err)) {
+        cli_error(cmd, "%s: %s", meas_path, ema_error_detail(&err));
+        goto done;
+    }
+    cli_register_output(out);
+    if (ema_diagnose_write_json(out, res, &err))
+        goto fail;
+    if (md) {
+        cli_register_output(md);
+        if (ema_diagnose_write_md(md, res, &err))
+            goto fail;
+    }
+    if (!quiet && strcmp(out, "-") != 0 && !(md && strcmp(md, "-") == 0)) {
+        printf("%-27s %3s %8s %8s %9s %9s %9s %s\n", "candidate", "k", "rms_%", "max_%", "AICc",
+               "dAICc", "cv_rms_%", "effect parameter");
+        for (size_t k = 0; k < res->n_candidates; k++) {
+            const ema_diagnose_candidate *cd = &res->cand[k];
+            if (!cd->ok) {
+                printf("%-27s fit failed\n", ema_tire_effect_name(cd->effect));
+                continue;
+            }
+            const ema_tire_effect_param_info *pi = ema_tire_effect_param(cd->effect);
+            printf("%-27s %3d %8.3f %8.3f %9.1f %+9.1f %9.3f", ema_tire_effect_name(cd->effect),
+                   cd->n_params, cd->rms_error_pct, cd->max_error_pct, cd->aicc,
+                   cd->aicc - res->cand[0].aicc, cd->cv_rms_error_pct);
+            if (pi)
+                printf(" %s = %.4g", pi->symbol, cd->effect_value);
+            printf("\n");
+        }
+        printf("best: %s\n%s\n", ema_tire_effect_name(res->cand[res->best].effect),
+               res->evidence);
+    }
+    rc = 0;
+    goto done;
+fail:
+    cli_fail(cmd, &err);
+done:
+    ema_diagnose_result_free(res);
+    ema_tire_measured_free(meas);
+    return rc;
+}
