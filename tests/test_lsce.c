@@ -1,6 +1,7 @@
 /* LSCE, stabilization, selection and LSFD on FRFs of analytic modal models (independent truth:
  * the model's poles and shapes), the indicators in closed form, and the three known pitfalls:
  * a zoom band's own time step, the wrapped impulse-response tail, high model orders. */
+#include <lapacke.h>
 #include <string.h>
 #include "modal_testmodel.h"
 #include "ema_test.h"
@@ -153,9 +154,51 @@ static void zoom_band_above_zero(void **state)
     ema_frf_set_free(s);
 }
 
-/* A mode 2 half-power bandwidths from the band edge: the early impulse response (the default)
- * gives its damping within 2 %; the result with the whole, circularly wrapped response is
- * printed for comparison. */
+/* Worst relative frequency and damping errors of the model's poles inside (lo, hi) Hz among
+ * n poles lam (data poles, no window): each model pole against the nearest. */
+static void pole_errors(const test_model *m, const double complex *lam, size_t n, double lo,
+                        double hi, double *fe, double *de)
+{
+    *fe = 0, *de = 0;
+    for (size_t r = 0; r < m->n_modes; r++) {
+        if (m->f_hz[r] < lo || m->f_hz[r] > hi)
+            continue;
+        double complex t = tm_pole(m, r);
+        size_t best = 0;
+        for (size_t j = 1; j < n; j++)
+            if (cabs(lam[j] - t) < cabs(lam[best] - t))
+                best = j;
+        double f = fabs(cabs(lam[best]) - cabs(t)) / cabs(t);
+        double d = fabs(-creal(lam[best]) / cabs(lam[best]) - m->zeta[r]) / m->zeta[r];
+        if (f > *fe) *fe = f;
+        if (d > *de) *de = d;
+    }
+}
+
+/* Impulse responses of the band [k0, k0 + N) of every FRF of s, as the library defines them
+ * (h[n] = (1/N) sum_k H(f_lo + k df) e^{+2 pi i k n / N}), by a direct DFT: ir[n + i N]. */
+static double complex *band_ir(const ema_frf_set *s, size_t k0, size_t N)
+{
+    double complex *tw = malloc(N * sizeof *tw), *ir = calloc(N * s->n_frf, sizeof *ir);
+    assert_non_null(tw);
+    assert_non_null(ir);
+    for (size_t k = 0; k < N; k++)
+        tw[k] = cexp(2 * M_PI * I * (double)k / (double)N);
+    for (size_t i = 0; i < s->n_frf; i++)
+        for (size_t n = 0; n < N; n++) {
+            double complex acc = 0;
+            for (size_t k = 0; k < N; k++)
+                acc += s->h[k0 + k + i * s->n_freq] * tw[(k * n) % N];
+            ir[n + i * N] = acc / (double)N;
+        }
+    free(tw);
+    return ir;
+}
+
+/* The circularly wrapped tail: the second half of the band's impulse response is its negative-
+ * time part (the band-edge truncation), not a continuation of the decay. Fitting it (the whole
+ * response, ir_fraction 1) biases the damping of the mode nearest the band edge; the early
+ * half does not. Both variants run on the same FRFs, only ir_fraction differs. */
 static void wrapped_tail_left_out(void **state)
 {
     (void)state;
@@ -163,19 +206,42 @@ static void wrapped_tail_left_out(void **state)
     ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 37);
     ema_modal_config cfg = ema_modal_config_default();
     cfg.band_hz[0] = 40;
-    cfg.band_hz[1] = 160;
-    cfg.order_max = 30;
-    errs e = identify(s, &m, &cfg, 0, NULL);
-    assert_true(e.freq < 5e-4);
-    assert_true(e.damp < 0.02);
-    cfg.ir_fraction = 1.0;
-    print_message("# whole impulse response:\n");
-    errs w = identify(s, &m, &cfg, 0, NULL);
-    print_message("# damping error early part %.2f %%, whole %.2f %%\n", 100 * e.damp, 100 * w.damp);
+    cfg.band_hz[1] = 156; /* 152.7 Hz: 3.3 Hz (0.9 half-power bandwidths) from the edge */
+    cfg.order_min = 12;
+    cfg.order_max = 24;
+    double fe[2], de[2];
+    for (int v = 0; v < 2; v++) {
+        cfg.ir_fraction = v == 0 ? 0.5 : 1.0;
+        ema_stab_diagram *d = NULL;
+        assert_int_equal(ema_lsce_poles(s, &cfg, &d, NULL), EMA_OK);
+        /* the highest order's poles */
+        size_t a = d->n_poles;
+        while (a > 0 && d->poles[a - 1].order == d->poles[d->n_poles - 1].order)
+            a--;
+        double complex lam[64];
+        size_t n = 0;
+        for (size_t j = a; j < d->n_poles && n < 64; j++)
+            lam[n++] = d->poles[j].lambda;
+        test_model edge = m;
+        edge.n_modes = 0;
+        for (size_t r = 0; r < m.n_modes; r++)
+            if (fabs(m.f_hz[r] - 152.7) < 0.1) {
+                edge.f_hz[0] = m.f_hz[r], edge.zeta[0] = m.zeta[r], edge.n_modes = 1;
+            }
+        pole_errors(&edge, lam, n, 40, 156, &fe[v], &de[v]);
+        ema_stab_diagram_free(d);
+    }
+    print_message("# 152.7 Hz mode, band 40-156 Hz, order 24: early half of the response: "
+                  "f %.4f %%, zeta %.2f %%; whole (wrapped) response: f %.4f %%, zeta %.2f %%\n",
+                  100 * fe[0], 100 * de[0], 100 * fe[1], 100 * de[1]);
+    assert_true(fe[0] < 5e-4);
+    assert_true(de[0] < 0.02);
+    /* measured: 1.40 % (early half) against 5.80 % (whole response) */
+    assert_true(de[1] > 0.04 && de[1] > 3 * de[0]);
     ema_frf_set_free(s);
 }
 
-/* High model orders: the QR solution stays accurate where normal equations are hopeless. */
+/* High model orders on noisy FRFs: order 150 (polyreference) still gives every pole. */
 static void high_order_accuracy(void **state)
 {
     (void)state;
@@ -199,6 +265,105 @@ static void high_order_accuracy(void **state)
         assert_true(fe < 5e-4);
         assert_true(de < 0.02);
     }
+    ema_stab_diagram_free(d);
+    ema_frf_set_free(s);
+}
+
+/* Explicit normal equations at high order: X^H X c = X^H y of the same least-squares problem,
+ * formed explicitly and solved by Cholesky, have a condition number beyond 1e16 (LAPACK's
+ * estimate), and their poles are off, while the library's QR solution of the identical problem
+ * (scalar common denominator, every FRF, no compression) stays accurate. */
+static void normal_equations_pitfall(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    /* 160 dB: FRFs clean to double precision, where the regressor's columns are nearly
+     * dependent beyond the number of modes */
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 160, 0, 41);
+    ema_modal_config cfg = ema_modal_config_default();
+    cfg.band_hz[0] = 20;
+    cfg.band_hz[1] = 330;
+    const int P_ORD = 80;
+    cfg.order_min = P_ORD;
+    cfg.order_max = P_ORD;
+    cfg.polyreference = 0;
+    cfg.max_virtual = (int)s->n_frf;
+    ema_stab_diagram *d = NULL;
+    assert_int_equal(ema_lsce_poles(s, &cfg, &d, NULL), EMA_OK);
+    double complex *lq = malloc(d->n_poles * sizeof *lq);
+    for (size_t j = 0; j < d->n_poles; j++)
+        lq[j] = d->poles[j].lambda;
+    double fq, dq;
+    pole_errors(&m, lq, d->n_poles, 20, 330, &fq, &dq);
+
+    /* The naive variant, built here: same band, samples, rows and unknowns. */
+    size_t k0 = 80, N = 1241; /* 20 .. 330 Hz at 0.25 Hz */
+    assert_close(ema_frf_set_freq(s, k0), 20, 0, 1e-9);
+    double complex *ir = band_ir(s, k0, N);
+    const size_t p = (size_t)P_ORD, skip = 1, L = N / 2 - skip, nf = s->n_frf;
+    const size_t rows = nf * (L - p);
+    double complex *X = malloc(rows * (p + 1) * sizeof *X);
+    assert_non_null(X);
+    for (size_t i = 0; i < nf; i++)
+        for (size_t t = p; t < L; t++) {
+            size_t row = i * (L - p) + (t - p);
+            const double complex *y = ir + i * N + skip;
+            for (size_t j = 1; j <= p; j++)
+                X[row + (j - 1) * rows] = y[t - j];
+            X[row + p * rows] = y[t];
+        }
+    double complex *G = calloc(p * (p + 1), sizeof *G); /* [X^H X | X^H y], p x (p + 1) */
+    for (size_t c = 0; c <= p; c++)
+        for (size_t r = 0; r < p; r++) {
+            double complex acc = 0;
+            for (size_t k = 0; k < rows; k++)
+                acc += conj(X[k + r * rows]) * X[k + c * rows];
+            G[r + c * p] = acc;
+        }
+    double anorm = 0; /* 1-norm of the Hermitian matrix */
+    for (size_t c = 0; c < p; c++) {
+        double col = 0;
+        for (size_t r = 0; r < p; r++)
+            col += cabs(G[r + c * p]);
+        if (col > anorm)
+            anorm = col;
+    }
+    lapack_int info = LAPACKE_zpotrf(LAPACK_COL_MAJOR, 'U', (lapack_int)p, G, (lapack_int)p);
+    double rcond = 0, fn = INFINITY, dn = INFINITY;
+    if (info == 0) {
+        assert_int_equal(LAPACKE_zpocon(LAPACK_COL_MAJOR, 'U', (lapack_int)p, G, (lapack_int)p,
+                                        anorm, &rcond), 0);
+        double complex *c = G + p * p;
+        assert_int_equal(LAPACKE_zpotrs(LAPACK_COL_MAJOR, 'U', (lapack_int)p, 1, G,
+                                        (lapack_int)p, c, (lapack_int)p), 0);
+        /* companion matrix of y[t] = sum_j c_j y[t-j] */
+        double complex *comp = calloc(p * p, sizeof *comp), *z = malloc(p * sizeof *z);
+        for (size_t j = 0; j < p; j++)
+            comp[j * p] = c[j];
+        for (size_t r = 1; r < p; r++)
+            comp[r + (r - 1) * p] = 1;
+        assert_true(LAPACKE_zgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)p, comp, (lapack_int)p,
+                                  z, NULL, 1, NULL, 1) >= 0);
+        double dt = 1.0 / ((double)N * s->df_hz);
+        for (size_t r = 0; r < p; r++) {
+            double ang = carg(z[r]);
+            if (ang < 0)
+                ang += 2 * M_PI;
+            z[r] = log(cabs(z[r])) / dt + I * (ang / dt + 2 * M_PI * 20);
+        }
+        pole_errors(&m, z, p, 20, 330, &fn, &dn);
+        free(comp), free(z);
+    }
+    print_message("# order %zu, %zu x %zu regressor: normal equations rcond %.3g (cond %.3g%s), "
+                  "poles f %.4f %%, zeta %.2f %%; QR f %.4f %%, zeta %.2f %%\n",
+                  p, rows, p, rcond, rcond > 0 ? 1 / rcond : INFINITY,
+                  info ? ", Cholesky failed" : "", 100 * fn, 100 * dn, 100 * fq, 100 * dq);
+    /* measured: Cholesky of the normal matrix fails (not numerically positive definite; at
+     * 140 dB it succeeds with cond 2e16 and its poles are still right), QR 0.0000 % / 0.00 % */
+    assert_true(info != 0 || rcond < 1e-16); /* condition number beyond 1e16 */
+    assert_true(fq < 1e-5);
+    assert_true(dq < 1e-3);
+    free(X), free(G), free(ir), free(lq);
     ema_stab_diagram_free(d);
     ema_frf_set_free(s);
 }
@@ -359,6 +524,7 @@ int main(void)
         cmocka_unit_test(zoom_band_above_zero),
         cmocka_unit_test(wrapped_tail_left_out),
         cmocka_unit_test(high_order_accuracy),
+        cmocka_unit_test(normal_equations_pitfall),
         cmocka_unit_test(exp_window_removed),
         cmocka_unit_test(single_reference_receptance),
         cmocka_unit_test(bad_settings),
