@@ -6,10 +6,15 @@ DEBIAN_PACKAGES = meson ninja-build pkg-config gcc libc6-dev libfftw3-dev liblap
   libopenblas0-pthread
 # Needed by the tests only (the report is opened in headless Chromium; skipped without it).
 TEST_PACKAGES = chromium
+# Needed by the CI jobs beyond `make test`: clang and its runtimes for the fuzzers, valgrind.
+CI_PACKAGES = clang libclang-rt-14-dev valgrind
+ASAN_BUILD ?= build-asan
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 30
 EMA = $(BUILD)/tools/ema
 DEMO_OUT ?= demo-out
 
-.PHONY: all deps test-deps build test demo bench clean
+.PHONY: all deps test-deps ci-deps build test test-asan test-valgrind fuzz-smoke demo bench clean
 
 all: build
 
@@ -38,6 +43,26 @@ test-deps:
 test: build test-deps
 	meson test -C $(BUILD) --print-errorlogs
 
+ci-deps:
+	@$(MAKE) --no-print-directory deps DEBIAN_PACKAGES="$(CI_PACKAGES)"
+
+# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer, leaks included.
+test-asan: deps test-deps
+	[ -f $(ASAN_BUILD)/build.ninja ] || meson setup $(ASAN_BUILD) -Db_sanitize=address,undefined -Db_lundef=false
+	ninja -C $(ASAN_BUILD)
+	ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
+	  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+	  meson test -C $(ASAN_BUILD) --print-errorlogs --timeout-multiplier 3
+
+# The end-to-end tests with every ema run under valgrind memcheck: no error, no leak.
+test-valgrind: ci-deps build
+	meson test -C $(BUILD) --setup valgrind --suite cli --suite bad-input --print-errorlogs
+
+# Each libFuzzer harness for FUZZ_SECONDS (fuzz/build.sh, fuzz/run.sh; docs/reliability.md).
+fuzz-smoke: ci-deps deps
+	bash fuzz/build.sh $(FUZZ_BUILD)
+	bash fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+
 bench: build
 	meson test -C $(BUILD) --benchmark --verbose
 
@@ -45,4 +70,4 @@ demo: build
 	bash sample-data/demo.sh $(EMA) $(DEMO_OUT)
 
 clean:
-	rm -rf $(BUILD) $(DEMO_OUT)
+	rm -rf $(BUILD) $(DEMO_OUT) $(ASAN_BUILD) $(FUZZ_BUILD)

@@ -56,6 +56,12 @@ foreach name, spec : cli_tests
       env: test_env, depends: [ema_exe])
   endif
 endforeach
+# `meson test --setup valgrind --suite cli --suite bad-input`: every `ema` run of the CLI scripts
+# under memcheck ($EMA_WRAPPER); any error or leak makes valgrind exit 99, which fails the case.
+add_test_setup('valgrind', timeout_multiplier: 20, env: {'EMA_WRAPPER': ' '.join([
+  'valgrind', '-q', '--error-exitcode=99', '--leak-check=full',
+  '--show-leak-kinds=definite,indirect', '--errors-for-leak-kinds=definite,indirect',
+  '--suppressions=' + meson.current_source_dir() / 'valgrind.supp'])})
 if fs.exists('bad-input/run.sh')
   mkwav = executable('mkwav', 'bad-input/mkwav.c', dependencies: [sndfile_dep, m_dep])
   test('bad-input', sh, args: [files('bad-input/run.sh'), mkwav.full_path()], suite: ['bad-input'],

@@ -41,7 +41,8 @@ check() {
   n=$((n + 1))
   local before after rc why=""
   before=$(fingerprint)
-  (cd "$W" && ${EMA_WRAPPER:-} "$EMA_BIN" "$@") > "$W/stdout.txt" 2> "$W/stderr.txt"
+  (cd "$W" && { [ -z "$MEM_LIMIT_KB" ] || ulimit -v "$MEM_LIMIT_KB"; } &&
+    ${EMA_WRAPPER:-} "$EMA_BIN" "$@") > "$W/stdout.txt" 2> "$W/stderr.txt"
   rc=$?
   after=$(fingerprint)
   local lines first
@@ -88,6 +89,12 @@ check() {
     sed 's/^/# stderr: /' "$W/stderr.txt" | head -n 5
   fi
 }
+
+# A case can cap the address space (MEM_LIMIT_KB) to show that a header's claim is not allocated;
+# not under valgrind or AddressSanitizer, which reserve large address ranges themselves.
+MEM_LIMIT_KB=
+can_limit=1
+if [ -n "${EMA_WRAPPER:-}" ] || grep -q __asan_init "$EMA_BIN" 2> /dev/null; then can_limit=0; fi
 
 # ---------------------------------------------------------------- shared inputs
 B=$T/base
@@ -182,6 +189,11 @@ recording_case "no hit (noise only)" 1 ./hits/r1.wav "no accepted hit" "$B/noise
 recording_case "clipped everywhere" 1 ./hits/r1.wav "clipped" "$B/clip.wav"
 recording_case "too short for one block" 1 ./hits/r1.wav "runs past the end of the recording (0.300 s)" \
   "$B/short.wav"
+# A WAV header that claims 1024 channels over 1.6 KB of data: read within 300 MB of address space.
+[ "$can_limit" -eq 1 ] && MEM_LIMIT_KB=300000
+recording_case "header claiming 1024 channels is not allocated for" 1 ./hits/r1.wav "no samples" \
+  "$EMA_SOURCE_ROOT/fuzz/regressions/recording/wav-1024-channels.wav"
+MEM_LIMIT_KB=
 echo "RIFF this is not a sound file" > "$T/text.wav"
 recording_case "text file named .wav" 1 ./hits/r1.wav "not a readable sound file" "$T/text.wav"
 
@@ -342,5 +354,56 @@ tire_case "mass of the wrong type" 1 "sidewall_mass_kg_per_m" 's/"sidewall_mass_
 tire_case "unknown damping model" 1 "damping.model" 's/"model": "[a-z]*"/"model": "coulomb"/'
 tire_case "stiffness so large the system overflows" 1 "singular or overflow" 's/"k1_n_per_m2": [0-9.e+]*/"k1_n_per_m2": 1e308/'
 tire_case "mass so small the system is singular" 1 "singular or overflow" 's/"tread_mass_kg_per_m": [0-9.e+]*/"tread_mass_kg_per_m": 1e-320/'
+
+# ---------------------------------------------------------------- fuzzing regressions
+# Every input a fuzz harness once crashed on (fuzz/regressions/<reader>/) goes through the tool
+# that reads it: exit 0 or 1 only, a message of one line when 1, nothing left behind.
+regression() {
+  local name=$1 cmd=$2
+  shift 2
+  n=$((n + 1))
+  (cd "$W" && ${EMA_WRAPPER:-} "$EMA_BIN" "$@") > "$W/stdout.txt" 2> "$W/stderr.txt"
+  local rc=$? why=""
+  if [ "$rc" -ne 0 ] && [ "$rc" -ne 1 ]; then
+    why="exit status $rc"
+  elif [ "$rc" -eq 1 ] && { [ "$(wc -l < "$W/stderr.txt")" -ne 1 ] ||
+       ! grep -q "^ema $cmd: " "$W/stderr.txt"; }; then
+    why="message is not one line 'ema $cmd: ...'"
+  elif [ -n "$(find "$W" -name '*.tmp.*')" ]; then
+    why="temporary file left"
+  fi
+  if [ -z "$why" ]; then echo "ok $n - fuzz regression $name"; else
+    echo "not ok $n - fuzz regression $name: $why"; sed 's/^/# stderr: /' "$W/stderr.txt" | head -n 5; fi
+}
+R=$EMA_SOURCE_ROOT/fuzz/regressions
+for f in "$R"/uff/* "$R"/campaign/* "$R"/modes/* "$R"/params/* "$R"/recording/*; do
+  [ -f "$f" ] || continue
+  new_case
+  kind=$(basename "$(dirname "$f")")
+  case $kind in
+    uff) cp "$f" "$W/in.uff"; regression "uff/${f##*/}" modes modes in.uff -q -o out/m.json ;;
+    campaign) cp "$f" "$W/c.json"; regression "campaign/${f##*/}" frf frf c.json -q -o out/f.uff ;;
+    modes) cp "$f" "$W/m.json"; regression "modes/${f##*/}" mac mac m.json -o out/mac.csv ;;
+    params) cp "$f" "$W/p.json"
+      regression "params/${f##*/}" "tire predict" tire predict --params p.json -q -o out/m.json ;;
+    recording) mkdir -p "$W/hits"; cp "$f" "$W/hits/r1.wav"; campaign hits/r1.wav > "$W/c.json"
+      regression "recording/${f##*/}" frf frf c.json -q -o out/f.uff ;;
+  esac
+done
+
+# ---------------------------------------------------------------- inputs are opened read-only
+# Every fopen in the library and the tools reads ("rb") except the one of the temporary output
+# file (ema_outfile), and libsndfile opens files for reading only (writes go through an outfile).
+n=$((n + 1))
+bad=$(cd "$EMA_SOURCE_ROOT" && grep -nE '[^a-z_]fopen\(' lib/src/*.c tools/*.c |
+  grep -vE 'fopen\([^,]+, "rb"\)|fopen\(of->tmp_path, "wb"\)'
+  grep -nE '[^a-z_]sf_open\(' lib/src/*.c tools/*.c | grep -v 'SFM_READ'
+  grep -nE '[^a-z_]open\(.*O_(WRONLY|RDWR|CREAT|TRUNC|APPEND)' lib/src/*.c tools/*.c)
+if [ -z "$bad" ]; then
+  echo "ok $n - every file is opened read-only except the temporary output"
+else
+  echo "not ok $n - files opened for writing outside ema_outfile"
+  sed 's/^/# /' <<< "$bad"
+fi
 
 echo "1..$n"

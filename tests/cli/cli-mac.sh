@@ -24,7 +24,7 @@ cat > "$T/b.json" <<'J'
   {"node": 1, "re": 0, "im": -2}, {"node": 2, "re": 0, "im": -2},
   {"node": 3, "re": 0, "im": -2}, {"node": 4, "re": 0, "im": -2}]}]}
 J
-"$EMA_BIN" mac "$T/a.json" "$T/b.json" -o "$T/mac.csv" --md "$T/mac.md" --pairs "$T/pairs.csv" \
+${EMA_WRAPPER:-} "$EMA_BIN" mac "$T/a.json" "$T/b.json" -o "$T/mac.csv" --md "$T/mac.md" --pairs "$T/pairs.csv" \
   --plot "$T/mac.svg" > "$T/out.txt" 2> "$T/err.txt"
 rc=$?
 ok "cross-MAC runs" '[ $rc -eq 0 ]'
@@ -34,21 +34,21 @@ ok "pair table on stdout pairs 1-2 and 2-1" 'grep -Eq "^ +1 +55.500 +2 +56.000 +
 ok "pairs CSV" 'grep -q "^1,55.5,2,56,0.9009,1.000000,0,0$" "$T/pairs.csv"'
 ok "markdown table" 'grep -q "| 1: 55.50 Hz | 0.00 | 1.00 |" "$T/mac.md"'
 ok "SVG heatmap" 'head -c 5 "$T/mac.svg" | grep -q "<?xml"'
-"$EMA_BIN" mac "$T/a.json" -o - > "$T/auto.csv"
+${EMA_WRAPPER:-} "$EMA_BIN" mac "$T/a.json" -o - > "$T/auto.csv"
 ok "AutoMAC to stdout" 'sed -n 2p "$T/auto.csv" | grep -q "^55.5,1.000000,0.000000$"'
-"$EMA_BIN" mac --help > "$T/help.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" mac --help > "$T/help.txt"; rc=$?
 ok "--help exits 0 on stdout" '[ $rc -eq 0 ] && grep -q "Usage: ema mac" "$T/help.txt"'
-"$EMA_BIN" mac "$T/a.json" 2> "$T/e1.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" mac "$T/a.json" 2> "$T/e1.txt"; rc=$?
 ok "missing -o is a usage error" '[ $rc -eq 2 ] && grep -q "missing -o" "$T/e1.txt"'
-"$EMA_BIN" mac "$T/a.json" -o "$T/x.csv" --threshold 2 2> /dev/null; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" mac "$T/a.json" -o "$T/x.csv" --threshold 2 2> /dev/null; rc=$?
 ok "bad threshold is a usage error" '[ $rc -eq 2 ]'
 echo '{"format": "ema-tire-1"}' > "$T/tire.json"
-"$EMA_BIN" mac "$T/a.json" "$T/tire.json" -o "$T/x.csv" 2> "$T/e2.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" mac "$T/a.json" "$T/tire.json" -o "$T/x.csv" 2> "$T/e2.txt"; rc=$?
 ok "other format: runtime error naming the file" '[ $rc -eq 1 ] && grep -q "ema mac: $T/tire.json: format: \"ema-tire-1\": expected \"ema-modes-1\"" "$T/e2.txt" && [ ! -e "$T/x.csv" ]'
 sed 's/"node": \([0-9]\)/"node": 1\1/g' "$T/b.json" > "$T/far.json"
-"$EMA_BIN" mac "$T/a.json" "$T/far.json" -o "$T/x.csv" 2> "$T/e3.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" mac "$T/a.json" "$T/far.json" -o "$T/x.csv" 2> "$T/e3.txt"; rc=$?
 ok "no common nodes: clear error" '[ $rc -eq 1 ] && grep -q "no DOFs in common" "$T/e3.txt" && [ ! -e "$T/x.csv" ]'
-"$EMA_BIN" mac "$T/a.json" "$T/b.json" -o "$T/no/dir/x.csv" 2> "$T/e4.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" mac "$T/a.json" "$T/b.json" -o "$T/no/dir/x.csv" 2> "$T/e4.txt"; rc=$?
 ok "unwritable output: runtime error" '[ $rc -eq 1 ] && grep -q "$T/no/dir/x.csv" "$T/e4.txt"'
 cp "$T/a.json" "$T/a.orig"
 ok "input not modified" 'cmp -s "$T/a.json" "$T/a.orig"'
