@@ -68,7 +68,8 @@ static const char *const STAGE_FILES[] = {
 
 #ifdef EMA_HAVE_CMD_DIAGNOSE
 /* The diagnosis, through the diagnose command itself. */
-static void run_diagnose(const char *dir, const char *campaign, ema_report_log *log)
+static void run_diagnose(const char *dir, const char *campaign, const char *params,
+                         ema_report_log *log)
 {
     char modes[4200], frf[4200], out[4200], md[4200];
     snprintf(modes, sizeof modes, "%s/modes.json", dir);
@@ -76,10 +77,15 @@ static void run_diagnose(const char *dir, const char *campaign, ema_report_log *
     snprintf(out, sizeof out, "%s/diagnosis.json", dir);
     snprintf(md, sizeof md, "%s/diagnosis.md", dir);
     char *argv[] = {"diagnose", "--measured", modes, "--frf", frf, "--campaign", (char *)campaign,
-                    "-o", out, "--md", md, "-q", NULL};
+                    "-o", out, "--md", md, "-q", NULL, NULL, NULL};
+    int argc = (int)(sizeof argv / sizeof argv[0]) - 3;
+    if (params) {
+        argv[argc++] = "--params";
+        argv[argc++] = (char *)params;
+    }
     double t0 = now_s();
     fflush(stdout);
-    int rc = cmd_diagnose((int)(sizeof argv / sizeof argv[0]) - 1, argv);
+    int rc = cmd_diagnose(argc, argv);
     char note[128];
     if (rc == 0)
         ema_report_log_add(log, "diagnose", 1, "ema diagnose on modes.json with FRF.uff",
@@ -183,7 +189,7 @@ int cmd_report(int argc, char **argv)
     }
 #ifdef EMA_HAVE_CMD_DIAGNOSE
     on_progress(&pr, "diagnose", 0.9);
-    run_diagnose(cfg.out_dir, cfg.campaign_path, &log);
+    run_diagnose(cfg.out_dir, cfg.campaign_path, cfg.params_path, &log);
 #else
     ema_report_log_add(&log, "diagnose", 0, "ema diagnose is not part of this build", NULL, 0);
 #endif

@@ -1040,12 +1040,14 @@ done:
 typedef struct heat_plot {
     const csv *t;
     const char *title, *xlabel, *ylabel;
+    size_t n_cols;       /* columns shown: col[0..n_cols) (0-based among the value columns), */
+    const size_t *col;   /* or all of them when col is NULL */
 } heat_plot;
 
 static ema_status draw_heat(const char *path, void *vctx, ema_error *err)
 {
     heat_plot *c = vctx;
-    size_t nr = c->t->n_rows, nc = c->t->n_cols - 1;
+    size_t nr = c->t->n_rows, nc = c->col ? c->n_cols : c->t->n_cols - 1;
     double *v = ema_calloc(nr * nc + 1, sizeof *v);
     const char **rl = ema_calloc(nr + 1, sizeof *rl), **cl = ema_calloc(nc + 1, sizeof *cl);
     char (*rb)[40] = ema_calloc(nr + 1, sizeof *rb), (*cb)[40] = ema_calloc(nc + 1, sizeof *cb);
@@ -1058,10 +1060,11 @@ static ema_status draw_heat(const char *path, void *vctx, ema_error *err)
         snprintf(rb[i], sizeof rb[i], "%zu: %.1f Hz", i + 1, cell_num(c->t->rows[i][0]));
         rl[i] = rb[i];
         for (size_t j = 0; j < nc; j++)
-            v[i + j * nr] = cell_num(c->t->rows[i][j + 1]);
+            v[i + j * nr] = cell_num(c->t->rows[i][(c->col ? c->col[j] : j) + 1]);
     }
     for (size_t j = 0; j < nc; j++) {
-        snprintf(cb[j], sizeof cb[j], "%.1f", cell_num(c->t->head[j + 1]));
+        snprintf(cb[j], sizeof cb[j], "%.1f",
+                 cell_num(c->t->head[(c->col ? c->col[j] : j) + 1]));
         cl[j] = cb[j];
     }
     st = ema_plot_heatmap(path, c->title, v, nr, nc, rl, cl, c->xlabel, c->ylabel, 1, 0, 0, err);
@@ -1418,9 +1421,12 @@ static ema_status sec_modes(FILE *fp, const char *dir, const ema_mode_set *ms, d
     for (size_t k = 0; k < ms->n_modes; k++) {
         ring_plot c = {ms, k, R, ""};
         mode_title(c.title, sizeof c.title, &ms->modes[k]);
-        char name[32];
+        char name[32], cap[256], d[32], m[32];
         snprintf(name, sizeof name, "mode-%02zu", k + 1);
-        ema_status st = figure(fp, dir, name, c.title, "ring", draw_ring, &c, err);
+        fmt(d, sizeof d, "%.2f", 100 * ms->modes[k].damping_ratio);
+        fmt(m, sizeof m, "%.3f", ms->modes[k].mpc);
+        snprintf(cap, sizeof cap, "%s; damping %s %%, MPC %s.", c.title, d, m);
+        ema_status st = figure(fp, dir, name, cap, "ring", draw_ring, &c, err);
         if (st)
             return st;
     }
@@ -1438,7 +1444,7 @@ static ema_status sec_mac(FILE *fp, const char *dir, ema_error *err)
     if (file_exists(dir, "mac.csv")) {
         if ((st = csv_read(path, &t, err)))
             return st;
-        heat_plot h = {t, "AutoMAC of the identified modes", "Mode (Hz)", "Mode"};
+        heat_plot h = {t, "AutoMAC of the identified modes", "Mode (Hz)", "Mode", 0, NULL};
         st = figure(fp, dir, "mac", "AutoMAC of the identified modes (mac.csv): off-diagonal "
                     "values near 0 mean distinct shapes on the measured DOFs.", "wide", draw_heat,
                     &h, err);
@@ -1452,29 +1458,52 @@ static ema_status sec_mac(FILE *fp, const char *dir, ema_error *err)
         note_box(fp, "Model against test MAC not available: no fitted tire model.");
         return EMA_OK;
     }
-    join(path, sizeof path, dir, "mac-model.csv");
-    if ((st = csv_read(path, &t, err)))
-        return st;
-    heat_plot h = {t, "MAC: test (rows) against the fitted tire model (columns)",
-                   "Model mode (Hz)", "Test mode"};
-    st = figure(fp, dir, "mac-model", "MAC of the identified modes against the fitted tire "
-                "model's modes in the band (mac-model.csv).", "wide", draw_heat, &h, err);
-    csv_free(t);
-    if (st)
-        return st;
+    csv *pt = NULL;
     join(path, sizeof path, dir, "mac-model-pairs.csv");
     if (!file_exists(dir, "mac-model-pairs.csv"))
-        return EMA_OK;
-    if ((st = csv_read(path, &t, err)))
+        return ema_fail(err, EMA_EIO, "%s: missing (mac-model.csv is there)", path);
+    if ((st = csv_read(path, &pt, err)))
         return st;
-    int c[6] = {csv_col(t, "index_a"), csv_col(t, "f_a_hz"), csv_col(t, "index_b"),
-                csv_col(t, "f_b_hz"), csv_col(t, "df_pct"), csv_col(t, "mac")};
-    int cb = csv_col(t, "below_threshold");
+    join(path, sizeof path, dir, "mac-model.csv");
+    if ((st = csv_read(path, &t, err))) {
+        csv_free(pt);
+        return st;
+    }
+    int c[6] = {csv_col(pt, "index_a"), csv_col(pt, "f_a_hz"), csv_col(pt, "index_b"),
+                csv_col(pt, "f_b_hz"), csv_col(pt, "df_pct"), csv_col(pt, "mac")};
+    int cb = csv_col(pt, "below_threshold");
     for (int k = 0; k < 6; k++)
         if (c[k] < 0) {
             csv_free(t);
-            return ema_fail(err, EMA_EFORMAT, "%s: unexpected columns", path);
+            csv_free(pt);
+            return ema_fail(err, EMA_EFORMAT, "%s/mac-model-pairs.csv: unexpected columns", dir);
         }
+    /* The heatmap shows the model modes paired with test modes, in the order of the pairs. */
+    size_t *cols = ema_calloc(pt->n_rows + 1, sizeof *cols), nsel = 0;
+    if (!cols) {
+        csv_free(t);
+        csv_free(pt);
+        return ema_fail(err, EMA_ENOMEM, "out of memory");
+    }
+    for (size_t i = 0; i < pt->n_rows; i++) {
+        double b = cell_num(pt->rows[i][c[2]]);
+        if (b >= 1 && b <= (double)(t->n_cols - 1))
+            cols[nsel++] = (size_t)b - 1;
+    }
+    heat_plot h = {t, "MAC: test modes (rows) against their paired model modes (columns)",
+                   "Paired model mode (Hz)", "Test mode", nsel, cols};
+    char cap[300];
+    snprintf(cap, sizeof cap, "MAC of the identified modes against the fitted tire model's "
+             "modes (mac-model.csv: %zu model modes in the band); the columns are the model "
+             "modes of the one-to-one pairing (mac-model-pairs.csv).", t->n_cols - 1);
+    st = figure(fp, dir, "mac-model", cap, "wide", draw_heat, &h, err);
+    free(cols);
+    csv_free(t);
+    t = pt;
+    if (st) {
+        csv_free(t);
+        return st;
+    }
     fputs("<h3>Pairs (one-to-one, maximum total MAC)</h3>\n<table id=\"mac-pairs\"><tr><th>test "
           "mode</th><th>test (Hz)</th><th>model mode</th><th>model (Hz)</th><th>difference "
           "(%)</th><th>MAC (-)</th></tr>\n", fp);
@@ -1530,8 +1559,9 @@ static ema_status sec_tire(FILE *fp, const char *dir, ema_error *err)
             esc(fp, p->n_cols > 1 ? p->rows[i][1] : "");
             fputs("</td>", fp);
             for (size_t j = 2; j < 5 && j < p->n_cols; j++) {
+                const char *v = p->rows[i][j];
                 fputs("<td>", fp);
-                esc(fp, p->rows[i][j][0] ? p->rows[i][j] : "");
+                esc(fp, !v[0] ? "" : isfinite(cell_num(v)) ? v : "-");
                 fputs("</td>", fp);
             }
             fputs("</tr>\n", fp);
@@ -1578,6 +1608,50 @@ static void json_num_td(FILE *fp, json_t *o, const char *key, const char *f)
     td_num(fp, f, json_is_number(v) ? json_number_value(v) : NAN);
 }
 
+typedef struct diag_plot {
+    json_t *modes;
+} diag_plot;
+
+static ema_status draw_diag(const char *path, void *vctx, ema_error *err)
+{
+    diag_plot *c = vctx;
+    size_t n = json_array_size(c->modes);
+    double *b = ema_calloc(3 * n + 1, sizeof *b);
+    if (!b)
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", path);
+    double *x = b, *e0 = b + n, *e1 = b + 2 * n;
+    const char *ext = NULL;
+    for (size_t i = 0; i < n; i++) {
+        json_t *o = json_array_get(c->modes, i), *v;
+        x[i] = json_number_value(json_object_get(o, "order"));
+        v = json_object_get(o, "baseline_error_pct");
+        e0[i] = json_is_number(v) ? json_number_value(v) : NAN;
+        v = json_object_get(o, "extension_error_pct");
+        e1[i] = json_is_number(v) ? json_number_value(v) : NAN;
+        if (!ext)
+            ext = json_string_value(json_object_get(o, "extension"));
+    }
+    char lab[96];
+    snprintf(lab, sizeof lab, "extension: %s", ext ? ext : "-");
+    ema_plot_series ser[2];
+    memset(ser, 0, sizeof ser);
+    ser[0] = (ema_plot_series){x, e0, n, "baseline (the paper's model)", EMA_PLOT_LINE_MARKERS,
+                               3, EMA_PLOT_MARKER_CIRCLE, 0, 0};
+    ser[1] = (ema_plot_series){x, e1, n, lab, EMA_PLOT_LINE_MARKERS, 1, EMA_PLOT_MARKER_SQUARE,
+                               0, 1};
+    ema_plot_panel pan;
+    memset(&pan, 0, sizeof pan);
+    pan.title = "Frequency error per measured mode";
+    pan.xlabel = "Measured mode (order)";
+    pan.ylabel = "Model - measured (%)";
+    pan.xmin = pan.xmax = pan.ymin = pan.ymax = pan.y2min = pan.y2max = NAN;
+    pan.series = ser;
+    pan.n_series = 2;
+    ema_status st = ema_plot_panels(path, &pan, 1, 1000, 520, err);
+    free(b);
+    return st;
+}
+
 static ema_status sec_diagnosis(FILE *fp, const char *dir, ema_error *err)
 {
     fputs("<h2 id=\"diagnosis\">Diagnosis</h2>\n", fp);
@@ -1611,7 +1685,12 @@ static ema_status sec_diagnosis(FILE *fp, const char *dir, ema_error *err)
     fputs("<table id=\"diag-candidates\"><tr><th class=\"l\">model</th><th>parameters</th>"
           "<th>RMS error (%)</th><th>max error (%)</th><th>AICc</th><th>BIC</th><th>CV RMS "
           "error (%)</th></tr>\n", fp);
-    if (base) {
+    int base_listed = 0;
+    for (size_t i = 0; i < json_array_size(cands); i++) {
+        const char *nm = json_string_value(json_object_get(json_array_get(cands, i), "name"));
+        base_listed |= nm && strcmp(nm, "baseline") == 0;
+    }
+    if (base && !base_listed) {
         fputs("<tr><td class=\"l\">baseline</td>", fp);
         json_num_td(fp, base, "n_params", "%.0f");
         json_num_td(fp, base, "rms_error_pct", "%.4g");
@@ -1635,11 +1714,57 @@ static ema_status sec_diagnosis(FILE *fp, const char *dir, ema_error *err)
         fputs("</tr>\n", fp);
     }
     fputs("</table>\n", fp);
+    json_t *nn = json_object_get(root, "best_extension_not_named");
+    json_t *thr = json_object_get(root, "decision_threshold");
+    if (json_is_object(nn) && json_is_string(json_object_get(nn, "name"))) {
+        fputs("<p>Best extension, not named (below the decision threshold", fp);
+        if (json_is_object(thr))
+            fprintf(fp, ": &Delta;AICc &le; %g and cross-validated error ratio &ge; %g",
+                    json_number_value(json_object_get(thr, "delta_aicc_max")),
+                    json_number_value(json_object_get(thr, "cv_ratio_min")));
+        fputs("): ", fp);
+        esc(fp, json_string_value(json_object_get(nn, "name")));
+        fprintf(fp, ", RMS error ratio %.4g, &Delta;AICc %.4g.</p>\n",
+                json_number_value(json_object_get(nn, "rms_error_ratio")),
+                json_number_value(json_object_get(nn, "delta_aicc")));
+    }
     const char *ev = json_string_value(json_object_get(root, "evidence"));
     if (ev) {
         fputs("<p class=\"evidence\">", fp);
         esc(fp, ev);
         fputs("</p>\n", fp);
+    }
+    json_t *modes = json_object_get(root, "modes");
+    if (json_array_size(modes) > 0) {
+        diag_plot dp = {modes};
+        if ((st = figure(fp, dir, "diagnosis", "Error of each measured mode: the paper's model "
+                         "(baseline) and the best extension (diagnosis.json).", "wide",
+                         draw_diag, &dp, err))) {
+            json_decref(root);
+            return st;
+        }
+        fputs("<table id=\"diag-modes\"><tr><th>mode</th><th class=\"l\">family</th><th>n</th>"
+              "<th>measured (Hz)</th><th>baseline (Hz)</th><th>error (%)</th><th class=\"l\">"
+              "extension</th><th>extension (Hz)</th><th>error (%)</th></tr>\n", fp);
+        for (size_t i = 0; i < json_array_size(modes); i++) {
+            json_t *o = json_array_get(modes, i);
+            fputs("<tr>", fp);
+            json_num_td(fp, o, "order", "%.0f");
+            fputs("<td class=\"l\">", fp);
+            esc(fp, json_string_value(json_object_get(o, "family")));
+            fputs("</td>", fp);
+            json_num_td(fp, o, "n", "%.0f");
+            json_num_td(fp, o, "measured_hz", "%.3f");
+            json_num_td(fp, o, "baseline_hz", "%.3f");
+            json_num_td(fp, o, "baseline_error_pct", "%+.2f");
+            fputs("<td class=\"l\">", fp);
+            esc(fp, json_string_value(json_object_get(o, "extension")));
+            fputs("</td>", fp);
+            json_num_td(fp, o, "extension_hz", "%.3f");
+            json_num_td(fp, o, "extension_error_pct", "%+.2f");
+            fputs("</tr>\n", fp);
+        }
+        fputs("</table>\n", fp);
     }
     json_decref(root);
     return EMA_OK;

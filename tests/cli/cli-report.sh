@@ -145,7 +145,8 @@ else:
         v = dg["gain"].get(k)
         if isinstance(v, (int, float)):
             close("gain " + k, float(g[col]), v, 5e-4 * max(1.0, abs(v)))
-print("%d modes, %d pairs, %d tire rows compared" % (len(modes), len(pairs), len(fit)))
+print("%d modes, %d pairs, %d tire rows compared; diagnosis: %s" % (len(modes), len(pairs), len(fit),
+      "best %s and gains compared" % dg["best"] if dg else "stage not built, note shown"))
 sys.exit(1 if bad else 0)
 EOF
 }
@@ -193,28 +194,25 @@ else
         --disable-component-update --disable-sync --disable-quic --hide-scrollbars)
     shots=${EMA_REPORT_SHOT_DIR:-$tmp}
     mkdir -p "$shots"
+    # One run loads a copy of the page with a small script that writes each plot's rendered size
+    # into the DOM (the report itself has no script); its log shows any console message.
+    sed 's|</body>|<script>var o=[];document.querySelectorAll("svg.plot,img").forEach(function(e){var r=e.getBoundingClientRect();o.push("SIZE "+Math.round(r.width)+"x"+Math.round(r.height)+(e.tagName=="IMG"?" n"+e.naturalWidth:""));});var p=document.createElement("pre");p.id="sizes";p.textContent=o.join("\\n");document.body.appendChild(p);</script></body>|' \
+        "$out/index.html" >"$out/size-check.html"
+    timeout 120 "$chrome" "${flags[@]}" --user-data-dir="$tmp/prof1" --enable-logging=stderr \
+        --v=0 --window-size=1280,2000 --virtual-time-budget=3000 --dump-dom \
+        "file://$out/size-check.html" >"$tmp/dom.html" 2>"$tmp/chrome.log"
+    chrome_rc=$?
+    rm -f "$out/size-check.html"
     console() {
-        timeout 120 "$chrome" "${flags[@]}" --user-data-dir="$tmp/prof1" --enable-logging=stderr \
-            --v=0 --virtual-time-budget=3000 --dump-dom "file://$out/index.html" \
-            >"$tmp/dom1.html" 2>"$tmp/chrome1.log"
-        local rc=$?
-        [ "$rc" -eq 0 ] || { echo "chromium exit $rc"; tail -5 "$tmp/chrome1.log"; return 1; }
-        grep -q 'id="mode-table"' "$tmp/dom1.html" || { echo "page not loaded"; return 1; }
-        if grep -E 'CONSOLE|Uncaught|Failed to load|net::ERR_' "$tmp/chrome1.log"; then
+        [ "$chrome_rc" -eq 0 ] || { echo "chromium exit $chrome_rc"; tail -5 "$tmp/chrome.log"; return 1; }
+        grep -q 'id="mode-table"' "$tmp/dom.html" || { echo "page not loaded"; return 1; }
+        if grep -E 'CONSOLE|Uncaught|Failed to load|net::ERR_' "$tmp/chrome.log"; then
             return 1
         fi
     }
     check "Chromium loads the page without a console error" console
     sizes() {
-        # A copy of the page with a small script that writes each plot's rendered size into the
-        # DOM (the report itself has no script).
-        sed 's|</body>|<script>var o=[];document.querySelectorAll("svg.plot,img").forEach(function(e){var r=e.getBoundingClientRect();o.push("SIZE "+Math.round(r.width)+"x"+Math.round(r.height)+(e.tagName=="IMG"?" n"+e.naturalWidth:""));});var p=document.createElement("pre");p.id="sizes";p.textContent=o.join("\\n");document.body.appendChild(p);</script></body>|' \
-            "$out/index.html" >"$out/size-check.html"
-        timeout 120 "$chrome" "${flags[@]}" --user-data-dir="$tmp/prof2" --window-size=1280,2000 \
-            --virtual-time-budget=3000 --dump-dom "file://$out/size-check.html" \
-            >"$tmp/dom2.html" 2>"$tmp/chrome2.log"
-        rm -f "$out/size-check.html"
-        grep -Eo 'SIZE [0-9]+x[0-9]+( n[0-9]+)?' "$tmp/dom2.html" | sed 's/^SIZE //' \
+        grep -Eo 'SIZE [0-9]+x[0-9]+( n[0-9]+)?' "$tmp/dom.html" | sed 's/^SIZE //' \
             >"$tmp/sizes.txt"
         local want got zero
         want=$(ls "$out"/*.svg | wc -l)
