@@ -185,19 +185,6 @@ static void spectrum(ema_frf_estimator *e, const double *x, const double *w, dou
         out[k] = e->fbuf[e->k0 + k] * dt;
 }
 
-static void set_verdict(ema_hit *hit, ema_hit_verdict v, const char *fmt, ...) EMA_PRINTF(3, 4);
-
-static void set_verdict(ema_hit *hit, ema_hit_verdict v, const char *fmt, ...)
-{
-    if (!hit || hit->verdict != EMA_HIT_OK)
-        return;
-    hit->verdict = v;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(hit->reason, sizeof hit->reason, fmt, ap);
-    va_end(ap);
-}
-
 ema_status ema_frf_estimator_push(ema_frf_estimator *e, const double *force,
                                   const double *const *resp, ema_hit *hit, ema_error *err)
 {
@@ -221,7 +208,7 @@ ema_status ema_frf_estimator_push(ema_frf_estimator *e, const double *force,
                 worst = cabs(e->F[k]), kw = k;
         double drop_db = 20.0 * log10(f0 / fmax(worst, 1e-300));
         if (f0 > 0 && drop_db > e->cfg.pulse_drop_db) {
-            set_verdict(hit, EMA_HIT_PULSE_TOO_LONG,
+            ema_hit_reject(hit, EMA_HIT_PULSE_TOO_LONG,
                         "pulse too long for the band: force spectrum %.1f dB down at %.1f Hz "
                         "(limit %.0f dB)",
                         drop_db, (double)(e->k0 + kw) * df, e->cfg.pulse_drop_db);
@@ -249,7 +236,7 @@ ema_status ema_frf_estimator_push(ema_frf_estimator *e, const double *force,
                 noise += x[k] * x[k];
             noise = np >= 8 ? sqrt(noise / (double)np) : 0.0;
             if (peak > 0 && rms > e->cfg.decay_limit * peak && rms > 3.0 * noise) {
-                set_verdict(hit, EMA_HIT_NOT_DECAYED,
+                ema_hit_reject(hit, EMA_HIT_NOT_DECAYED,
                             "response %zu not decayed by the block end: last 5 %% at %.1f %% of "
                             "its peak (limit %.1f %%)",
                             j + 1, 100.0 * rms / peak, 100.0 * e->cfg.decay_limit);
@@ -447,12 +434,9 @@ static ema_status process_recording(run_ctx *x, size_t i, ema_recording *r,
         ema_hit *hit = &hits[h];
         ema_hit_check_block(hit, bl, chans, (size_t)r->n_channels, force_ch, n, r->bits, r->fs_hz,
                             &c->processing);
-        if (hit->verdict == EMA_HIT_OK && h + 1 < nh &&
-            hit->block_start + bl - hit->lead_zeros > hits[h + 1].block_start)
-            snprintf(hit->reason, sizeof hit->reason,
-                     "block of %.3f s runs into the next hit at %.3f s", (double)bl / r->fs_hz,
-                     (double)hits[h + 1].trigger / r->fs_hz),
-                hit->verdict = EMA_HIT_NO_ROOM;
+        if (h + 1 < nh && hit->block_start + bl - hit->lead_zeros > hits[h + 1].block_start)
+            ema_hit_reject(hit, EMA_HIT_NO_ROOM, "block of %.3f s runs into the next hit at %.3f s",
+                           (double)bl / r->fs_hz, (double)hits[h + 1].trigger / r->fs_hz);
         if (hit->verdict != EMA_HIT_OK)
             continue;
         size_t b0 = hit->block_start, lz = hit->lead_zeros, span = bl - lz;

@@ -19,11 +19,9 @@ const char *ema_hit_verdict_name(ema_hit_verdict v)
     return "unknown";
 }
 
-static void reject(ema_hit *h, ema_hit_verdict v, const char *fmt, ...) EMA_PRINTF(3, 4);
-
-static void reject(ema_hit *h, ema_hit_verdict v, const char *fmt, ...)
+void ema_hit_reject(ema_hit *h, ema_hit_verdict v, const char *fmt, ...)
 {
-    if (h->verdict != EMA_HIT_OK)
+    if (!h || h->verdict != EMA_HIT_OK)
         return;
     h->verdict = v;
     va_list ap;
@@ -87,13 +85,12 @@ ema_status ema_hits_find(const double *force, size_t n, double fs_hz, const ema_
         if (have_last && (double)(trig - last_end) < group_gap) {
             /* a pulse shortly after the previous one: the previous hit is a double hit */
             ema_hit *prev = count - 1 < cap ? &hits[count - 1] : NULL;
-            if (prev && prev->verdict == EMA_HIT_OK) {
-                prev->verdict = EMA_HIT_DOUBLE;
-                snprintf(prev->reason, sizeof prev->reason,
-                         "double hit: second pulse %.1f ms after the first, %.0f %% of its peak",
-                         1e3 * (double)(peak - prev->peak) / fs_hz,
-                         100.0 * fabs(force[peak]) / fabs(prev->peak_n));
-            }
+            if (prev)
+                ema_hit_reject(prev, EMA_HIT_DOUBLE,
+                               "double hit: second pulse %.1f ms after the first, %.0f %% of its "
+                               "peak",
+                               1e3 * (double)(peak - prev->peak) / fs_hz,
+                               100.0 * fabs(force[peak]) / fabs(prev->peak_n));
             last_end = pe;
             continue;
         }
@@ -139,7 +136,7 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
     h->block_len = block_len;
     size_t span = block_len > h->lead_zeros ? block_len - h->lead_zeros : 0;
     if (h->block_start + span > n) {
-        reject(h, EMA_HIT_NO_ROOM,
+        ema_hit_reject(h, EMA_HIT_NO_ROOM,
                "block of %.3f s from %.3f s runs past the end of the recording (%.3f s)",
                (double)block_len / fs_hz, (double)h->block_start / fs_hz, (double)n / fs_hz);
         return;
@@ -149,7 +146,7 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
     double lim = p->double_hit_level * fabs(h->peak_n);
     for (size_t k = pe; k < span; k++)
         if (fabs(f[k]) > lim) {
-            reject(h, EMA_HIT_DOUBLE,
+            ema_hit_reject(h, EMA_HIT_DOUBLE,
                    "double hit: second pulse %.1f ms after the first, %.0f %% of its peak",
                    1e3 * (double)(k + h->block_start - h->peak) / fs_hz,
                    100.0 * fabs(f[k]) / fabs(h->peak_n));
@@ -172,7 +169,7 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
         if (!(xmax > 0))
             continue;
         if (xmax >= full) {
-            reject(h, EMA_HIT_OVERLOAD, "overload: channel %zu reaches full scale at %.4f s",
+            ema_hit_reject(h, EMA_HIT_OVERLOAD, "overload: channel %zu reaches full scale at %.4f s",
                    c + 1, (double)(h->block_start + at) / fs_hz);
             return;
         }
@@ -181,7 +178,7 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
         if (xmax < 256.0 * lsb)
             continue;
         if (ties >= 3) {
-            reject(h, EMA_HIT_OVERLOAD,
+            ema_hit_reject(h, EMA_HIT_OVERLOAD,
                    "overload: channel %zu clipped (%zu samples at %.6g) from %.4f s", c + 1, ties,
                    x[at], (double)(h->block_start + at) / fs_hz);
             return;

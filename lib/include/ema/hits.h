@@ -35,6 +35,11 @@ typedef struct ema_hit {
 /* Text of a verdict ("accepted", "double hit", "overload", ...). */
 EMA_API const char *ema_hit_verdict_name(ema_hit_verdict v);
 
+/* Reject a hit with a verdict and a printf-style one-line reason, unless it is already
+ * rejected (the first reason stays). NULL is a no-op. */
+EMA_API void ema_hit_reject(ema_hit *hit, ema_hit_verdict v, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
 /* Find the hits in force[0..n) (physical units). A trigger is a crossing of trigger_level times
  * the largest |force| of the recording; pulses that start within max(50 ms, 20 pulse lengths)
  * after the previous pulse belong to the same hit (they make it a double hit). Fills at most
