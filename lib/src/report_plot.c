@@ -378,8 +378,8 @@ ema_status ema_rp_draw_ring(const char *path, void *vctx, ema_error *err)
         wx[ns] = wx[0], wy[ns] = wy[0];
     ema_plot_series ser[5];
     memset(ser, 0, sizeof ser);
-    ser[0] = (ema_plot_series){cx, cy, (size_t)NC, "undeformed", EMA_PLOT_LINE, 7, 0, 0, 1};
-    ser[1] = (ema_plot_series){sx, sy, (size_t)NC, NULL, EMA_PLOT_LINE, 7, 0, 0, 1};
+    ser[0] = (ema_plot_series){cx, cy, (size_t)NC, "undeformed", EMA_PLOT_LINE, 7, 0, 0, 0};
+    ser[1] = (ema_plot_series){sx, sy, (size_t)NC, NULL, EMA_PLOT_LINE, 7, 0, 0, 0};
     ser[2] = (ema_plot_series){rx, ry, (size_t)NC, NULL, EMA_PLOT_LINE, 0, 0, 0, 0};
     ser[3] = (ema_plot_series){tx, ty, nt > 2 ? nt + 1 : nt, "tread", EMA_PLOT_LINE_MARKERS, 1,
                                EMA_PLOT_MARKER_CIRCLE, 0, 0};
