@@ -25,7 +25,8 @@ static double now_s(void)
 }
 
 /* Three damped modes per response, driven by half-sine pulses: exact enough for timing. */
-static void make_recording(const char *path, int rec, double fs, int hits, double block_s)
+static void make_recording(const char *path, int rec, double fs, int hits, double block_s,
+                           int flac)
 {
     size_t per = (size_t)(block_s * fs), n = per * (size_t)hits + (size_t)(0.05 * fs);
     float *inter = calloc(n * 4, sizeof *inter);
@@ -55,7 +56,7 @@ static void make_recording(const char *path, int rec, double fs, int hits, doubl
     memset(&info, 0, sizeof info);
     info.samplerate = (int)fs;
     info.channels = 4;
-    info.format = SF_FORMAT_FLAC | SF_FORMAT_PCM_24;
+    info.format = flac ? SF_FORMAT_FLAC | SF_FORMAT_PCM_24 : SF_FORMAT_WAV | SF_FORMAT_FLOAT;
     SNDFILE *sf = sf_open(path, SFM_WRITE, &info);
     if (!sf) {
         fprintf(stderr, "bench_frf: %s: %s\n", path, sf_strerror(NULL));
@@ -66,7 +67,8 @@ static void make_recording(const char *path, int rec, double fs, int hits, doubl
     free(inter);
 }
 
-static void make_campaign(const char *dir, int n_rec, double fs, int hits, double block_s)
+static void make_campaign(const char *dir, int n_rec, double fs, int hits, double block_s,
+                          int flac)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/campaign.json", dir);
@@ -87,10 +89,11 @@ static void make_campaign(const char *dir, int n_rec, double fs, int hits, doubl
                 "\"scale\": 2}],\n \"recordings\": [");
     for (int i = 0; i < n_rec; i++) {
         char rec[600];
-        snprintf(rec, sizeof rec, "%s/T%02d.flac", dir, i + 1);
-        make_recording(rec, i, fs, hits, block_s);
-        fprintf(fp, "%s{\"file\": \"T%02d.flac\", \"excitation_node\": %d}", i ? ", " : "", i + 1,
-                i + 1);
+        const char *ext = flac ? "flac" : "wav";
+        snprintf(rec, sizeof rec, "%s/T%02d.%s", dir, i + 1, ext);
+        make_recording(rec, i, fs, hits, block_s, flac);
+        fprintf(fp, "%s{\"file\": \"T%02d.%s\", \"excitation_node\": %d}", i ? ", " : "", i + 1,
+                ext, i + 1);
     }
     fprintf(fp, "],\n \"processing\": {\"band_hz\": [20, 320], \"block_s\": %g, "
                 "\"pretrigger_s\": 0.01}}\n",
@@ -150,31 +153,36 @@ static int run(const char *dir, int threads, double *sec, long *maxrss_kb, size_
 
 int main(void)
 {
-    char dir[] = "/tmp/ema-bench-frf-XXXXXX", dir2[] = "/tmp/ema-bench-frf2-XXXXXX";
-    if (!mkdtemp(dir) || !mkdtemp(dir2))
+    char dir[] = "/tmp/ema-bench-frf-XXXXXX", dir2[] = "/tmp/ema-bench-frf2-XXXXXX",
+         dirw[] = "/tmp/ema-bench-frfw-XXXXXX";
+    if (!mkdtemp(dir) || !mkdtemp(dir2) || !mkdtemp(dirw))
         return 1;
     double fs = 5120, block_s = 2.0;
-    make_campaign(dir, 34, fs, 3, block_s);
-    make_campaign(dir2, 68, fs, 3, block_s);
+    make_campaign(dir, 34, fs, 3, block_s, 1);
+    make_campaign(dir2, 68, fs, 3, block_s, 1);
+    make_campaign(dirw, 34, fs, 3, block_s, 0);
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
-    printf("FRF stage: 34 recordings x 3 hits x 4 channels, %.0f s blocks at %.0f Hz, 24-bit "
-           "FLAC, %ld cores\n", block_s, fs, ncpu);
+    printf("FRF stage: 34 recordings x 3 hits x 4 channels, %.0f s blocks at %.0f Hz, %ld cores\n",
+           block_s, fs, ncpu);
+    for (int variant = 0; variant < 2; variant++)
     for (int threads = 1; threads <= (ncpu > 1 ? 2 : 1); threads++) {
+        const char *d = variant ? dirw : dir;
         double best = 1e30, best_cpu = 1e30;
         long rss = 0;
         size_t samples = 0, nfrf = 0;
         for (int rep = 0; rep < 5; rep++) {
             double t, cpu;
-            if (run(dir, threads, &t, &rss, &samples, &nfrf, &cpu) != 0)
+            if (run(d, threads, &t, &rss, &samples, &nfrf, &cpu) != 0)
                 return 1;
             if (t < best)
                 best = t;
             if (cpu < best_cpu)
                 best_cpu = cpu;
         }
-        printf("  %d thread%s: %.1f ms wall (best of 5; CPU %.1f ms), %.1f M samples/s, %zu "
+        printf("  %s, %d thread%s: %.1f ms wall (best of 5; CPU %.1f ms), %.1f M samples/s, %zu "
                "samples, %zu FRFs, peak memory %.1f MiB\n",
-               threads, threads > 1 ? "s" : "", 1e3 * best, 1e3 * best_cpu,
+               variant ? "32-bit float WAV" : "24-bit FLAC", threads, threads > 1 ? "s" : "",
+               1e3 * best, 1e3 * best_cpu,
                1e-6 * (double)samples / best, samples, nfrf, (double)rss / 1024.0);
     }
     double t, cpu;
@@ -188,10 +196,10 @@ int main(void)
     printf("  for scale: pyFRF (Python/numpy) takes about 1.5 s for the 102 FRFs of the 34-"
            "recording campaign; target < 75 ms\n");
     if (getenv("EMA_BENCH_KEEP")) {
-        printf("  campaigns kept in %s and %s\n", dir, dir2);
+        printf("  campaigns kept in %s, %s and %s\n", dir, dir2, dirw);
         return 0;
     }
     char cmd[600];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s' '%s'", dir, dir2);
+    snprintf(cmd, sizeof cmd, "rm -rf '%s' '%s' '%s'", dir, dir2, dirw);
     return system(cmd) == 0 ? 0 : 1;
 }
