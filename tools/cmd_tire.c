@@ -324,8 +324,11 @@ static int cmd_frf_tire(int argc, char **argv)
     ema_frf_set *set;
     ema_status st = ema_tire_frf(fd, &cfg, &set, &err);
     ema_tire_fd_free(fd);
-    if (st != EMA_OK)
-        return cli_fail(cmd, &err);
+    if (st != EMA_OK) {
+        /* the model of these parameters failed: name them */
+        cli_error(cmd, "%s: %s", params ? params : "default parameters", ema_error_detail(&err));
+        return EXIT_RUNTIME;
+    }
     cli_register_output(output);
     st = ema_uff_write_frf_set(output, set, binary, &err);
     ema_frf_set_free(set);

@@ -287,6 +287,12 @@ uff_case "UFF without FRFs" 1 "no FRF" "$T/nodes.uff"
 "$EMA_BIN" tire frf --excite 0 --respond 0 --band 20:300 --df 1 -o "$T/other-axis.uff"
 cat "$B/frf.uff" "$T/other-axis.uff" > "$T/axes.uff"
 uff_case "FRFs on different frequency axes" 1 "axis" "$T/axes.uff"
+awk 'NR == 20 { sub(/-?[0-9]\.[0-9]+E[-+][0-9]+/, "                NaN") } { print }' \
+  "$B/frf.uff" > "$T/nan.uff"
+uff_case "NaN in the data" 1 "line 20: record 12: field 'NaN'" "$T/nan.uff"
+awk 'NR == 20 { sub(/-?[0-9]\.[0-9]+E[-+][0-9]+/, " 1.26052703716E+999") } { print }' \
+  "$B/frf.uff" > "$T/overflow.uff"
+uff_case "value beyond the double range" 1 "number out of range" "$T/overflow.uff"
 head -c 3000 /dev/zero | tr '\0' '\377' > "$T/binary.uff"
 uff_case "binary garbage" 1 "opening a dataset" "$T/binary.uff"
 
@@ -354,6 +360,10 @@ tire_case "mass of the wrong type" 1 "sidewall_mass_kg_per_m" 's/"sidewall_mass_
 tire_case "unknown damping model" 1 "damping.model" 's/"model": "[a-z]*"/"model": "coulomb"/'
 tire_case "stiffness so large the system overflows" 1 "singular or overflow" 's/"k1_n_per_m2": [0-9.e+]*/"k1_n_per_m2": 1e308/'
 tire_case "mass so small the system is singular" 1 "singular or overflow" 's/"tread_mass_kg_per_m": [0-9.e+]*/"tread_mass_kg_per_m": 1e-320/'
+new_case
+sed 's/"k1_n_per_m2": [0-9.e+]*/"k1_n_per_m2": 1e308/' "$B/tire.json" > "$W/p.json"
+check "transfer functions of an overflowing model" 1 "tire frf" p.json "singular or overflow" -- \
+  tire frf --params p.json --excite 0 --respond 0 -o out/f.uff
 
 # ---------------------------------------------------------------- fuzzing regressions
 # Every input a fuzz harness once crashed on (fuzz/regressions/<reader>/) goes through the tool

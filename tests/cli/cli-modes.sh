@@ -7,6 +7,12 @@ set -u
 ema=${EMA_BIN:?EMA_BIN must name the ema binary}
 T=$(mktemp -d "${TMPDIR:-/tmp}/ema-cli-modes-XXXXXX")
 trap 'rm -rf "$T"' EXIT
+# $EMA_WRAPPER (for example valgrind) runs in front of every ema call when set.
+if [ -n "${EMA_WRAPPER:-}" ]; then
+    printf '#!/bin/sh\nexec %s "%s" "$@"\n' "$EMA_WRAPPER" "$ema" > "$T/ema-wrapped"
+    chmod +x "$T/ema-wrapped"
+    ema=$T/ema-wrapped
+fi
 n=0
 ok() { n=$((n + 1)); if eval "$2"; then echo "ok $n - $1"; else echo "not ok $n - $1"; sed 's/^/# /' "$T/err.txt" 2>/dev/null | head -5; fi; }
 

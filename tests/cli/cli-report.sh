@@ -7,6 +7,12 @@ set -u
 ema=${EMA_BIN:?EMA_BIN must name the ema binary}
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/ema-report-XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
+# $EMA_WRAPPER (for example valgrind) runs in front of every ema call when set.
+if [ -n "${EMA_WRAPPER:-}" ]; then
+    printf '#!/bin/sh\nexec %s "%s" "$@"\n' "$EMA_WRAPPER" "$ema" > "$tmp/ema-wrapped"
+    chmod +x "$tmp/ema-wrapped"
+    ema=$tmp/ema-wrapped
+fi
 n=0
 check() { # check "description" command...
     n=$((n + 1))
