@@ -817,6 +817,12 @@ ema_status ema_report_write(const char *dir, const char *campaign_path,
         (st = sec_frf(fp, dir, meas, syn, serr, err)))
         goto done;
     fputs("<h2 id=\"stab\">Stabilization diagram</h2>\n", fp);
+    for (size_t i = 0; log && i < log->n_stages; i++)
+        if (strcmp(log->stages[i].name, "modes") == 0 && log->stages[i].note[0]) {
+            fputs("<p>Identification: ", fp);
+            esc(fp, log->stages[i].note);
+            fputs(".</p>\n", fp);
+        }
     stab_plot sp = {stab, meas, ms};
     if ((st = figure(fp, dir, "stabilization", "Poles of every model order by class "
                      "(stabilization.csv) over the sum of |H| of all FRFs; vertical dashed "
