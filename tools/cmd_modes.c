@@ -23,7 +23,8 @@ static void usage(FILE *out)
             "  -o, --output FILE     ema-modes-1 JSON output (\"-\" = stdout), required\n"
             "      --method NAME     lsce (default) or plscf\n"
             "      --band LO:HI      analysis band, Hz (default: the whole FRF axis)\n"
-            "      --order-max P     highest model order (default 60)\n"
+            "      --order-max P     highest model order (default 60; plscf: the denominator\n"
+            "                        degree, m P poles, default max(8, ceil(120/m)) capped at 60)\n"
             "      --order-min P     lowest model order (default 2)\n"
             "      --select F1,F2..  use the poles nearest these frequencies (Hz) instead of the\n"
             "                        automatic selection\n"
@@ -33,6 +34,9 @@ static void usage(FILE *out)
             "      --uff55 FILE      also write the modes as UFF datasets 55\n"
             "      --campaign FILE   take the point geometry from an ema-campaign-1 file\n"
             "      --no-residuals    fit no lower/upper residuals in LSFD\n"
+            "      --dimension SIDE  plscf: matrix dimension m of a responses x references grid,\n"
+            "                        larger (default), smaller or references\n"
+            "      --weight W        plscf: unit (default) or coherence (1/variance)\n"
             "  -q, --quiet           no progress\n"
             "  -h, --help            this text\n");
 }
@@ -122,12 +126,13 @@ int cmd_modes(int argc, char **argv)
         {"stab", required_argument, NULL, 'S'},   {"stab-csv", required_argument, NULL, 'C'},
         {"uff55", required_argument, NULL, 'U'},  {"campaign", required_argument, NULL, 'c'},
         {"no-residuals", no_argument, NULL, 'R'}, {"quiet", no_argument, NULL, 'q'},
+        {"dimension", required_argument, NULL, 'D'}, {"weight", required_argument, NULL, 'W'},
         {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
     const char *out = NULL, *stab = NULL, *stab_csv = NULL, *uff55 = NULL, *campaign = NULL;
     const char *method = "lsce";
     ema_modal_config cfg = ema_modal_config_default();
     double sel[MAX_SELECT];
-    int n_sel = 0, quiet = 0, residuals = 1;
+    int n_sel = 0, quiet = 0, residuals = 1, order_max_given = 0;
     char *end;
     int c;
     optind = 1;
@@ -151,7 +156,7 @@ int cmd_modes(int argc, char **argv)
                 return cli_usage(CMD, "--order-%s %s: expected an integer in 1..2000",
                                  c == 'P' ? "max" : "min", optarg);
             if (c == 'P')
-                cfg.order_max = (int)v;
+                cfg.order_max = (int)v, order_max_given = 1;
             else
                 cfg.order_min = (int)v;
             break;
@@ -169,6 +174,25 @@ int cmd_modes(int argc, char **argv)
         case 'U': uff55 = optarg; break;
         case 'c': campaign = optarg; break;
         case 'R': residuals = 0; break;
+        case 'D':
+            if (!strcmp(optarg, "larger"))
+                cfg.plscf_dimension = EMA_PLSCF_DIM_LARGER;
+            else if (!strcmp(optarg, "smaller"))
+                cfg.plscf_dimension = EMA_PLSCF_DIM_SMALLER;
+            else if (!strcmp(optarg, "references"))
+                cfg.plscf_dimension = EMA_PLSCF_DIM_REFERENCES;
+            else
+                return cli_usage(CMD, "--dimension %s: expected larger, smaller or references",
+                                 optarg);
+            break;
+        case 'W':
+            if (!strcmp(optarg, "unit"))
+                cfg.plscf_weighting = EMA_PLSCF_WEIGHT_UNIT;
+            else if (!strcmp(optarg, "coherence"))
+                cfg.plscf_weighting = EMA_PLSCF_WEIGHT_COHERENCE;
+            else
+                return cli_usage(CMD, "--weight %s: expected unit or coherence", optarg);
+            break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
         default: return cli_usage(CMD, "unknown option");
@@ -178,13 +202,10 @@ int cmd_modes(int argc, char **argv)
         return cli_usage(CMD, "expected one FRF file (UFF)");
     if (!out)
         return cli_usage(CMD, "-o MODES.json is required");
-    if (cfg.order_min > cfg.order_max)
+    int plscf = strcmp(method, "plscf") == 0;
+    if (cfg.order_min > cfg.order_max && (order_max_given || !plscf))
         return cli_usage(CMD, "--order-min %d is above --order-max %d", cfg.order_min,
                          cfg.order_max);
-    if (strcmp(method, "plscf") == 0) {
-        cli_error(CMD, "--method plscf: pLSCF is not available in this version; use lsce");
-        return EXIT_RUNTIME;
-    }
     if (stab) {
         const char *dot = strrchr(stab, '.');
         if (!dot || (strcasecmp(dot, ".svg") && strcasecmp(dot, ".png")))
@@ -210,7 +231,15 @@ int cmd_modes(int argc, char **argv)
     int progress = cli_progress_enabled(quiet);
     if (progress)
         cli_progress(CMD, "%s: poles of orders %d..%d", in, cfg.order_min, cfg.order_max);
-    if (ema_lsce_poles(set, &cfg, &d, &err)) {
+    if (plscf && !order_max_given) {
+        /* m P poles at order P: about 120 poles at the highest order, at least order 8 */
+        size_t m = ema_plscf_dimension(set, &cfg);
+        int pm = (int)((120 + m - 1) / m);
+        cfg.order_max = pm < 8 ? 8 : pm > 60 ? 60 : pm;
+        if (cfg.order_max < cfg.order_min)
+            cfg.order_max = cfg.order_min;
+    }
+    if ((plscf ? ema_plscf_poles : ema_lsce_poles)(set, &cfg, &d, &err)) {
         if (progress)
             cli_progress_done();
         prefix(&err, in);

@@ -28,6 +28,8 @@ ema_modal_config ema_modal_config_default(void)
     c.tol_freq = 0.01;
     c.tol_damp = 0.05;
     c.tol_mac = 0.98;
+    c.plscf_dimension = EMA_PLSCF_DIM_LARGER;
+    c.plscf_weighting = EMA_PLSCF_WEIGHT_UNIT;
     return c;
 }
 
@@ -60,6 +62,10 @@ ema_status ema_modal_config_check(const ema_modal_config *c, ema_error *err)
         return ema_fail(err, EMA_EINVAL,
                         "tolerances %g, %g, %g: expected frequency and damping > 0, MAC in [0, 1]",
                         c->tol_freq, c->tol_damp, c->tol_mac);
+    if (c->plscf_dimension < EMA_PLSCF_DIM_LARGER || c->plscf_dimension > EMA_PLSCF_DIM_REFERENCES ||
+        c->plscf_weighting < EMA_PLSCF_WEIGHT_UNIT || c->plscf_weighting > EMA_PLSCF_WEIGHT_COHERENCE)
+        return ema_fail(err, EMA_EINVAL, "pLSCF dimension %d, weighting %d: expected 0..2 and 0..1",
+                        c->plscf_dimension, c->plscf_weighting);
     return EMA_OK;
 }
 

@@ -43,7 +43,24 @@ typedef struct ema_modal_config {
     double tol_freq;        /* stabilization: relative frequency tolerance (default 0.01) */
     double tol_damp;        /* stabilization: relative damping tolerance (default 0.05) */
     double tol_mac;         /* stabilization: minimum MAC of the mode vectors (default 0.98) */
+    int plscf_dimension;    /* pLSCF with polyreference and a complete responses x references
+                               grid (more than one of each): which side is the matrix
+                               dimension m, one of EMA_PLSCF_DIM_* (default LARGER) */
+    int plscf_weighting;    /* pLSCF: EMA_PLSCF_WEIGHT_UNIT (default) or
+                               EMA_PLSCF_WEIGHT_COHERENCE (1/variance from the coherence, when
+                               the set carries it; unit otherwise) */
 } ema_modal_config;
+
+/* pLSCF matrix dimension: by reciprocity (H_ij = H_ji) either side of the grid can play the
+ * references; the other side gives the outputs. */
+enum {
+    EMA_PLSCF_DIM_LARGER = 0,    /* the larger side (a roving hammer: the hammer points) */
+    EMA_PLSCF_DIM_SMALLER = 1,   /* the smaller side (as LSCE) */
+    EMA_PLSCF_DIM_REFERENCES = 2 /* the references as measured */
+};
+
+/* pLSCF weighting of the equation errors per output and line. */
+enum { EMA_PLSCF_WEIGHT_UNIT = 0, EMA_PLSCF_WEIGHT_COHERENCE = 1 };
 
 /* Defaults of the fields above. */
 EMA_API ema_modal_config ema_modal_config_default(void);
@@ -87,6 +104,26 @@ EMA_API void ema_stab_diagram_free(ema_stab_diagram *d);
  * EMA_ENOMEM, EMA_ESINGULAR, EMA_ENOCONV, EMA_ENODATA (no physical pole at any order). */
 EMA_API ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg,
                                   ema_stab_diagram **out, ema_error *err);
+
+/* Poles of every model order by the poly-reference least-squares complex frequency-domain
+ * method (pLSCF, PolyMAX): the right matrix-fraction model H(w) = B(z) A(z)^-1 with
+ * A(z) = sum_j z^j A_j (m x m real, A_p = I), B(z) per output, z = exp(i w dt), the band mapped
+ * onto the half circle by band-pass sampling (dt = 1/(2 B'), B' >= the band's width, so that a
+ * band from f_lo to f_hi fills [k pi, (k + 1) pi] as far as possible; docs/modal.md). The
+ * numerators are eliminated from the real normal equations (reduced normal matrix, per order
+ * exactly, built incrementally from the highest order's blocks); poles are the eigenvalues of
+ * the block companion matrix, participation factors its left eigenvectors; mode vectors for the
+ * MAC criterion are the rank-one residues (outputs x m). The order is the denominator degree p:
+ * m p poles. Physical poles and classification as ema_lsce_poles(). set: the FRFs (not
+ * modified). cfg: settings, NULL for the defaults (ir_fraction, ir_skip and max_virtual are not
+ * used). out: receives the diagram. Returns EMA_OK, EMA_EINVAL (settings or band out of range,
+ * too few lines for the order), EMA_ENOMEM, EMA_ENOCONV, EMA_ENODATA (no physical pole). */
+EMA_API ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg,
+                                   ema_stab_diagram **out, ema_error *err);
+
+/* Matrix dimension m that ema_plscf_poles() uses for set and cfg (NULL: defaults): the chosen
+ * side of a complete responses x references grid, else 1. */
+EMA_API size_t ema_plscf_dimension(const ema_frf_set *set, const ema_modal_config *cfg);
 
 /* (Re)classify every pole of d against the previous order with the tolerances of cfg
  * (tol_freq, tol_damp, tol_mac; NULL = defaults). The match is the pole of the previous order
