@@ -1,5 +1,6 @@
 /* ema report: the whole chain on a campaign (FRFs, modes, synthesis, MAC, tire fit, diagnosis),
  * every stage's files kept in one folder, and a self-contained HTML report built from them. */
+#include <dirent.h>
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
@@ -32,7 +33,8 @@ static void usage(FILE *out)
             "                        GL073A 16.00R20 values)\n"
             "      --method NAME     pole estimator: lsce (default) or plscf\n"
             "      --band LO:HI      modal band, Hz (default: the whole FRF axis)\n"
-            "      --order-max P     highest model order (default 40)\n"
+            "      --order-max P     highest model order (default: 40 for lsce; for plscf about\n"
+            "                        120 poles at the highest order, as ema modes)\n"
             "  -j, --threads N       FRF worker threads (default: one per core)\n"
             "  -q, --quiet           no progress, do not print the report's path\n"
             "  -h, --help            this text\n\n"
@@ -65,6 +67,38 @@ static const char *const STAGE_FILES[] = {
     "synth-errors.csv", "mac.csv", "tire-params.json", "tire-fit.csv", "tire-fit-params.csv",
     "tire-model.csv", "model-modes.json", "mac-model.csv", "mac-model-pairs.csv",
     "diagnosis.json", "diagnosis.md"};
+
+/* Plots of an earlier run: frf-*, mode-*, stabilization, mac, mac-model, tire-model, diagnosis
+ * as .svg or .png. Returns 0, or -1 with the message printed. */
+static int remove_old_plots(const char *dir)
+{
+    static const char *const prefix[] = {"frf-", "mode-", "stabilization.", "mac.", "mac-model.",
+                                         "tire-model.", "diagnosis."};
+    DIR *d = opendir(dir);
+    if (!d) {
+        cli_error(CMD, "%s: cannot read folder: %s", dir, strerror(errno));
+        return -1;
+    }
+    int rc = 0;
+    for (struct dirent *e; rc == 0 && (e = readdir(d));) {
+        size_t l = strlen(e->d_name);
+        if (l < 5 || (strcmp(e->d_name + l - 4, ".svg") && strcmp(e->d_name + l - 4, ".png")))
+            continue;
+        for (size_t k = 0; k < sizeof prefix / sizeof prefix[0]; k++)
+            if (strncmp(e->d_name, prefix[k], strlen(prefix[k])) == 0) {
+                char path[4400];
+                snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+                if (remove(path) != 0 && errno != ENOENT) {
+                    cli_error(CMD, "%s: cannot remove the earlier file: %s", path,
+                              strerror(errno));
+                    rc = -1;
+                }
+                break;
+            }
+    }
+    closedir(d);
+    return rc;
+}
 
 #ifdef EMA_HAVE_CMD_DIAGNOSE
 /* The diagnosis, through the diagnose command itself. */
@@ -175,6 +209,8 @@ int cmd_report(int argc, char **argv)
             return EXIT_RUNTIME;
         }
     }
+    if (remove_old_plots(cfg.out_dir) != 0)
+        return EXIT_RUNTIME;
     prog pr = {cli_progress_enabled(quiet), now_s()};
     cfg.progress = on_progress;
     cfg.progress_ctx = &pr;

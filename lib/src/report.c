@@ -28,7 +28,6 @@ void ema_report_config_default(ema_report_config *cfg)
 {
     memset(cfg, 0, sizeof *cfg);
     cfg->method = "lsce";
-    cfg->order_max = 40;
 }
 
 void ema_report_log_add(ema_report_log *log, const char *name, int done, const char *note,
@@ -151,18 +150,36 @@ static ema_status write_pairs_csv(const char *path, const ema_mac_result *r, ema
 /* Poles of every order with the configured estimator; the order is lowered while the band has
  * too few lines for it. */
 static ema_status run_poles(const ema_frf_set *set, const ema_report_config *cfg,
-                            ema_modal_config *mc, ema_stab_diagram **d, char *note, size_t cap,
-                            ema_error *err)
+                            ema_modal_config *mc, ema_stab_diagram **d, const char **method,
+                            char *note, size_t cap, ema_error *err)
 {
     note[0] = '\0';
-    if (cfg->method && strcmp(cfg->method, "plscf") == 0)
+    int plscf = cfg->method && strcmp(cfg->method, "plscf") == 0;
+#ifdef EMA_HAVE_PLSCF
+    ema_status (*poles)(const ema_frf_set *, const ema_modal_config *, ema_stab_diagram **,
+                        ema_error *) = plscf ? ema_plscf_poles : ema_lsce_poles;
+    if (plscf && cfg->order_max == 0) {
+        /* as ema modes: m P poles at order P, about 120 at the highest order, at least 8 */
+        size_t m = ema_plscf_dimension(set, mc);
+        int pm = (int)((120 + m - 1) / m);
+        mc->order_max = pm < 8 ? 8 : pm > 60 ? 60 : pm;
+    }
+#else
+    ema_status (*poles)(const ema_frf_set *, const ema_modal_config *, ema_stab_diagram **,
+                        ema_error *) = ema_lsce_poles;
+    if (plscf)
         snprintf(note, cap, "pLSCF is not part of this build: poles by LSCE. ");
+    plscf = 0;
+#endif
+    if (mc->order_min > mc->order_max)
+        mc->order_min = mc->order_max;
+    *method = plscf ? "plscf" : "lsce";
     int asked = mc->order_max;
     ema_status st;
     for (;;) {
-        st = ema_lsce_poles(set, mc, d, err);
+        st = poles(set, mc, d, err);
         if (st != EMA_EINVAL || mc->order_max <= mc->order_min + 2 ||
-            !strstr(ema_error_detail(err), "equations"))
+            !(strstr(ema_error_detail(err), "equations") || strstr(ema_error_detail(err), "lines")))
             break;
         mc->order_max = mc->order_max * 3 / 4;
     }
@@ -307,8 +324,8 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
         memset(log, 0, sizeof *log);
     if (!cfg || !cfg->campaign_path || !cfg->out_dir)
         return ema_fail(err, EMA_EINVAL, "report: campaign and output folder are required");
-    if (cfg->order_max < 2 || cfg->order_max > 2000)
-        return ema_fail(err, EMA_EINVAL, "report: order_max = %d: expected 2..2000",
+    if (cfg->order_max != 0 && (cfg->order_max < 2 || cfg->order_max > 2000))
+        return ema_fail(err, EMA_EINVAL, "report: order_max = %d: expected 0 or 2..2000",
                         cfg->order_max);
     if (cfg->method && strcmp(cfg->method, "lsce") && strcmp(cfg->method, "plscf"))
         return ema_fail(err, EMA_EINVAL, "report: method \"%s\": expected lsce or plscf",
@@ -357,17 +374,16 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     ema_modal_config mc = ema_modal_config_default();
     mc.band_hz[0] = cfg->band_hz[0];
     mc.band_hz[1] = cfg->band_hz[1];
-    mc.order_max = cfg->order_max;
-    if (mc.order_min > mc.order_max)
-        mc.order_min = mc.order_max;
-    if ((st = run_poles(set, cfg, &mc, &d, note, sizeof note, err)))
+    mc.order_max = cfg->order_max > 0 ? cfg->order_max : 40;
+    const char *method = "lsce";
+    if ((st = run_poles(set, cfg, &mc, &d, &method, note, sizeof note, err)))
         goto modal_fail;
     size_t n_sel = 0;
     if ((st = ema_stab_select(d, NULL, &lam, &n_sel, err)))
         goto modal_fail;
     progress(cfg, "modes", 0.55);
     if ((st = ema_lsfd_fit(set, mc.band_hz, lam, n_sel, 1, &fit, err)) ||
-        (st = ema_modal_modes(set, fit, "lsce", &ms, err)))
+        (st = ema_modal_modes(set, fit, method, &ms, err)))
         goto modal_fail;
     /* Family and wavenumber of each mode from its shape (tread DFT, sidewall phase). */
     int n_classified = 0;
@@ -440,7 +456,6 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     if (fst == EMA_OK)
         fst = ema_tire_fit_identify(meas, &start, &fc, &tf, &e2);
     if ((fst == EMA_OK || fst == EMA_ESINGULAR) && tf) {
-        ema_rp_join(path, sizeof path, dir, "");
         if ((st = write_tire_fit(dir, meas, tf, err)))
             goto done;
         snprintf(note, sizeof note, "%zu of %zu classified modes fitted (n = %d..%d, both "

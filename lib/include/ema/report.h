@@ -16,8 +16,10 @@ typedef struct ema_report_config {
     const char *method;        /* pole estimator: "lsce" (default) or "plscf" (LSCE is used, with
                                   a note, when pLSCF is not part of the build) */
     double band_hz[2];         /* modal band, Hz; {0, 0} = the whole FRF axis */
-    int order_max;             /* highest model order, >= 2 (default 40); lowered step by step
-                                  (with a note) when the band has too few lines for it */
+    int order_max;             /* highest model order, 2..2000, or 0 (default) for automatic:
+                                  40 for LSCE, about 120 poles at the highest order for pLSCF
+                                  (as ema modes); lowered step by step (with a note) when the
+                                  band has too few lines for it */
     int n_threads;             /* FRF workers, 0 = one per core */
     void (*progress)(void *ctx, const char *stage, double fraction); /* may be NULL; stage name
                                   and the fraction of the whole run done, 0..1 */
