@@ -409,6 +409,17 @@ static ema_status sec_modes(FILE *fp, const char *dir, const ema_mode_set *ms, d
             fputs("</td><td>-</td></tr>\n", fp);
     }
     fputs("</table>\n<h3 id=\"shapes\">Mode shapes</h3>\n", fp);
+    size_t n_tread = 0;
+    for (size_t j = 0; j < ms->n_dof; j++) {
+        const ema_point *p = ema_mode_set_point(ms, ms->dof_node[j]);
+        n_tread += p && strcmp(p->part, "tread") == 0 && isfinite(p->angle_deg) &&
+                   (ms->dof_dir[j] == EMA_DIR_RADIAL || ms->dof_dir[j] == -EMA_DIR_RADIAL);
+    }
+    if (n_tread < 3) {
+        note_box(fp, "The shapes are not drawn as rings: fewer than 3 radial tread DOFs with "
+                     "angles (part \"tread\" in the campaign's points).");
+        return EMA_OK;
+    }
     fprintf(fp, "<p>Radial shape at the measured angles drawn over the undeformed tread ring "
             "(radius %.3f m) and a schematic sidewall ring; the largest displacement is scaled "
             "to 22 %% of the radius; the rim (inner circle) is fixed.</p>\n<div>", R);
