@@ -191,7 +191,10 @@ static ema_status sec_summary(FILE *fp, const ema_campaign *c, json_t *fr, const
         {"exp_window_tau_s", "Exponential window time constant", "%.6g s"}};
     for (size_t k = 0; k < sizeof keys / sizeof keys[0]; k++) {
         char b[64];
-        fmt(b, sizeof b, keys[k][2], json_number_value(json_object_get(fr, keys[k][0])));
+        double v = json_number_value(json_object_get(fr, keys[k][0]));
+        fmt(b, sizeof b, keys[k][2], v);
+        if (k == 4 && v == 0)
+            snprintf(b, sizeof b, "none (no exponential window)");
         fprintf(fp, "<dt>%s</dt><dd>%s</dd>", keys[k][1], b);
     }
     fputs("</dl>\n", fp);

@@ -185,7 +185,7 @@ ema_status ema_rp_draw_frf(const char *path, void *vctx, ema_error *err)
     frf_plot *c = vctx;
     const ema_frf_set *m = c->meas;
     size_t n = m->n_freq;
-    double *buf = ema_calloc(n * 6, sizeof *buf);
+    double *buf = ema_calloc(n * 14, sizeof *buf);
     if (!buf)
         return ema_fail(err, EMA_ENOMEM, "%s: out of memory", path);
     double *fx = buf, *mdb = buf + n, *mph = buf + 2 * n, *sdb = buf + 3 * n, *sph = buf + 4 * n,
@@ -209,11 +209,24 @@ ema_status ema_rp_draw_frf(const char *path, void *vctx, ema_error *err)
     s1[0] = (ema_plot_series){fx, mdb, n, "measured", EMA_PLOT_LINE, 1, 0, 0, 0};
     s1[1] = (ema_plot_series){fx, sdb, c->syn ? n : 0, "synthesised from the modes",
                               EMA_PLOT_LINE, 2, 0, 0, 1};
-    s2[0] = (ema_plot_series){fx, mph, n, NULL, EMA_PLOT_LINE, 1, 0, 0, 0};
-    s2[1] = (ema_plot_series){fx, sph, c->syn ? n : 0, NULL, EMA_PLOT_LINE, 2, 0, 0, 1};
+    /* Phase lines break where the phase wraps through +-180 degrees. */
+    double *px = buf + 6 * n, *py = buf + 8 * n, *sx2 = buf + 10 * n, *sy2 = buf + 12 * n;
+    size_t np = 0, nq = 0;
+    for (size_t k = 0; k < n; k++) {
+        if (k && fabs(mph[k] - mph[k - 1]) > 180)
+            px[np] = fx[k], py[np++] = NAN;
+        px[np] = fx[k], py[np++] = mph[k];
+    }
+    for (size_t k = 0; c->syn && k < n; k++) {
+        if (k && fabs(sph[k] - sph[k - 1]) > 180)
+            sx2[nq] = fx[k], sy2[nq++] = NAN;
+        sx2[nq] = fx[k], sy2[nq++] = sph[k];
+    }
+    s2[0] = (ema_plot_series){px, py, np, NULL, EMA_PLOT_LINE, 1, 0, 0, 0};
+    s2[1] = (ema_plot_series){sx2, sy2, nq, NULL, EMA_PLOT_LINE, 2, 0, 0, 1};
     s3[0] = (ema_plot_series){fx, coh, m->coherence ? n : 0, NULL, EMA_PLOT_LINE, 3, 0, 0, 0};
     char ylab[96];
-    snprintf(ylab, sizeof ylab, "Magnitude (dB re 1 %s)", c->unit);
+    snprintf(ylab, sizeof ylab, "|H| (dB re 1 %s)", c->unit);
     double x0 = fx[0], x1 = fx[n - 1];
     ema_plot_panel p[3];
     memset(p, 0, sizeof p);
