@@ -24,7 +24,7 @@ static void usage(FILE *out)
             "      --method NAME     lsce (default) or plscf\n"
             "      --band LO:HI      analysis band, Hz (default: the whole FRF axis)\n"
             "      --order-max P     highest model order (default 60; plscf: the denominator\n"
-            "                        degree, m P poles, default max(8, ceil(120/m)) capped at 60)\n"
+            "                        degree, m P poles; default ceil(120/m) in 12..60)\n"
             "      --order-min P     lowest model order (default 2)\n"
             "      --select F1,F2..  use the poles nearest these frequencies (Hz) instead of the\n"
             "                        automatic selection\n"
@@ -232,10 +232,7 @@ int cmd_modes(int argc, char **argv)
     if (progress)
         cli_progress(CMD, "%s: poles of orders %d..%d", in, cfg.order_min, cfg.order_max);
     if (plscf && !order_max_given) {
-        /* m P poles at order P: about 120 poles at the highest order, at least order 8 */
-        size_t m = ema_plscf_dimension(set, &cfg);
-        int pm = (int)((120 + m - 1) / m);
-        cfg.order_max = pm < 8 ? 8 : pm > 60 ? 60 : pm;
+        cfg.order_max = ema_plscf_default_order_max(set, &cfg);
         if (cfg.order_max < cfg.order_min)
             cfg.order_max = cfg.order_min;
     }

@@ -98,6 +98,13 @@ size_t ema_plscf_dimension(const ema_frf_set *set, const ema_modal_config *cfg_i
     return lo.m;
 }
 
+int ema_plscf_default_order_max(const ema_frf_set *set, const ema_modal_config *cfg)
+{
+    size_t m = ema_plscf_dimension(set, cfg);
+    size_t p = (120 + m - 1) / m;
+    return p < 12 ? 12 : p > 60 ? 60 : (int)p;
+}
+
 /* Per-output weights w^2 per line (n_out x N, line k of output o at w2[k + o N]), mean 1:
  * unit, or 1/variance with var(H) ~ |H|^2 (1 - g^2) / g^2 averaged over the output's FRFs. */
 static void weights(const ema_frf_set *s, const layout *lo, size_t k0, size_t N, int mode,

@@ -125,6 +125,10 @@ EMA_API ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_confi
  * side of a complete responses x references grid, else 1. */
 EMA_API size_t ema_plscf_dimension(const ema_frf_set *set, const ema_modal_config *cfg);
 
+/* Default highest pLSCF order for set and cfg (NULL: defaults): about 120 poles at the highest
+ * order, ceil(120 / m), but at least 12 and at most 60 (m = ema_plscf_dimension()). */
+EMA_API int ema_plscf_default_order_max(const ema_frf_set *set, const ema_modal_config *cfg);
+
 /* (Re)classify every pole of d against the previous order with the tolerances of cfg
  * (tol_freq, tol_damp, tol_mac; NULL = defaults). The match is the pole of the previous order
  * nearest in the complex plane (|lambda - lambda_prev|). */
