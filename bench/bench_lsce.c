@@ -1,5 +1,6 @@
 /* LSCE benchmark: 102 FRFs x 2000 lines (102 responses, one reference, 12 modes), model orders
- * 2..100, then automatic selection and LSFD; prints the time per order and the total. */
+ * 2..100, then automatic selection and LSFD; prints the time per order and the total. The same
+ * for pLSCF (orders 2..60, the scalar common denominator: m = 1). */
 #include <complex.h>
 #include <math.h>
 #include <stdio.h>
@@ -68,6 +69,38 @@ int main(void)
            "order), selection + LSFD %.3f s, total %.3f s; %zu modes (model: %zu)\n",
            nf, nl, cfg.order_min, cfg.order_max, d->n_orders, t1 - t0,
            1e3 * (t1 - t0) / (double)d->n_orders, t2 - t1, t2 - t0, ms->n_modes, nm);
+    ema_mode_set_free(ms);
+    ema_lsfd_result_free(fit);
+    free(lam);
+    ema_stab_diagram_free(d);
+
+    cfg.order_max = 60;
+    t0 = now_s();
+    if (ema_plscf_poles(s, &cfg, &d, &err)) {
+        fprintf(stderr, "bench_lsce: pLSCF: %s\n", err.detail);
+        return 1;
+    }
+    t1 = now_s();
+    if (ema_stab_select(d, NULL, &lam, &n, &err) ||
+        ema_lsfd_fit(s, NULL, lam, n, 1, &fit, &err) || ema_modal_modes(s, fit, "plscf", &ms, &err)) {
+        fprintf(stderr, "bench_lsce: pLSCF: %s\n", err.detail);
+        return 1;
+    }
+    t2 = now_s();
+    double worst = 0;
+    for (size_t r = 0; r < nm; r++) {
+        double f = 30.0 + 37.3 * (double)r, best = INFINITY;
+        for (size_t k = 0; k < ms->n_modes; k++)
+            if (fabs(ms->modes[k].frequency_hz - f) < fabs(best))
+                best = ms->modes[k].frequency_hz - f;
+        if (fabs(best) / f > worst)
+            worst = fabs(best) / f;
+    }
+    printf("pLSCF %zu FRFs x %zu lines, orders %d..%d (%zu orders): poles %.3f s (%.2f ms per "
+           "order), selection + LSFD %.3f s, total %.3f s; %zu modes (model: %zu), worst "
+           "frequency error %.4f %%\n",
+           nf, nl, cfg.order_min, cfg.order_max, d->n_orders, t1 - t0,
+           1e3 * (t1 - t0) / (double)d->n_orders, t2 - t1, t2 - t0, ms->n_modes, nm, 100 * worst);
     ema_mode_set_free(ms);
     ema_lsfd_result_free(fit);
     free(lam);
