@@ -145,6 +145,53 @@ static void weights(const ema_frf_set *s, const layout *lo, size_t k0, size_t N,
         w2[i] /= mean;
 }
 
+/* Right and left null vectors of A(z) = sum_{j<=p} z^j A_j (A_j[a, c] = alpha[j m + a + c ld],
+ * A_p = I) at an eigenvalue z: two steps of inverse iteration on the LU factors of A(z).
+ * v: A v = 0; u: u^T A = 0 (A^H conj(u) = 0). az: m x m work, ipiv: m. */
+static void null_vectors(const double *alpha, size_t ld, size_t p, size_t m, double complex z,
+                         double complex *az, lapack_int *ipiv, double complex *v,
+                         double complex *u)
+{
+    for (size_t c = 0; c < m; c++)
+        for (size_t a = 0; a < m; a++) {
+            double complex acc = 0;
+            for (size_t j = p + 1; j-- > 0;)
+                acc = acc * z + alpha[j * m + a + c * ld];
+            az[a + c * m] = acc;
+        }
+    if (m == 1) {
+        v[0] = u[0] = 1;
+        return;
+    }
+    LAPACKE_zgetrf(LAPACK_COL_MAJOR, (lapack_int)m, (lapack_int)m, az, (lapack_int)m, ipiv);
+    double big = 0;
+    for (size_t a = 0; a < m; a++)
+        if (cabs(az[a + a * m]) > big)
+            big = cabs(az[a + a * m]);
+    for (size_t a = 0; a < m; a++) /* an exact zero pivot: the null direction itself */
+        if (cabs(az[a + a * m]) < 1e-300 + 1e-16 * big)
+            az[a + a * m] = 1e-16 * (big > 0 ? big : 1);
+    for (size_t a = 0; a < m; a++) {
+        v[a] = 1.0 + 0.37 * (double)a / (double)m;
+        u[a] = 1.0 - 0.29 * (double)a / (double)m;
+    }
+    for (int it = 0; it < 2; it++) {
+        LAPACKE_zgetrs(LAPACK_COL_MAJOR, 'N', (lapack_int)m, 1, az, (lapack_int)m, ipiv, v,
+                       (lapack_int)m);
+        LAPACKE_zgetrs(LAPACK_COL_MAJOR, 'C', (lapack_int)m, 1, az, (lapack_int)m, ipiv, u,
+                       (lapack_int)m);
+        double nv = 0, nu = 0;
+        for (size_t a = 0; a < m; a++)
+            nv += creal(v[a] * conj(v[a])), nu += creal(u[a] * conj(u[a]));
+        nv = nv > 0 && isfinite(nv) ? 1 / sqrt(nv) : 0;
+        nu = nu > 0 && isfinite(nu) ? 1 / sqrt(nu) : 0;
+        for (size_t a = 0; a < m; a++)
+            v[a] *= nv, u[a] *= nu;
+    }
+    for (size_t a = 0; a < m; a++)
+        u[a] = conj(u[a]);
+}
+
 ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_in,
                            ema_stab_diagram **out, ema_error *err)
 {
@@ -188,9 +235,9 @@ ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_i
     const double bw = f_hi / (kfold + 1), dt = 1.0 / (2 * bw);
 
     double *cs = NULL, *sn = NULL, *w2 = NULL, *Rr = NULL, *L = NULL, *U = NULL, *M = NULL,
-           *T = NULL, *A11 = NULL, *alpha = NULL, *comp = NULL, *wr = NULL, *wi = NULL,
-           *vl = NULL, *vr = NULL, *beta = NULL, *tmp = NULL, *Pre = NULL, *Pim = NULL;
-    double complex *lam = NULL, *vec = NULL, *hb = NULL, *vv = NULL;
+           *T = NULL, *A11 = NULL, *alpha = NULL, *comp = NULL, *wr = NULL, *wi = NULL, *beta = NULL, *tmp = NULL, *Pre = NULL, *Pim = NULL;
+    double complex *lam = NULL, *vec = NULL, *hb = NULL, *vv = NULL, *az = NULL;
+    lapack_int *ipiv = NULL;
     ema_diag_builder bld = {0};
     const size_t Pmax = pmax * m, vlen = no * m;
     cs = ema_calloc(np1 * N, sizeof *cs);
@@ -209,15 +256,15 @@ ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_i
     comp = ema_calloc(Pmax * Pmax, sizeof *comp);
     wr = ema_calloc(Pmax, sizeof *wr);
     wi = ema_calloc(Pmax, sizeof *wi);
-    vl = ema_calloc(Pmax * Pmax, sizeof *vl);
-    vr = ema_calloc(Pmax * Pmax, sizeof *vr);
     beta = ema_calloc(np1 * m * no, sizeof *beta);
     tmp = ema_calloc(np1 * m, sizeof *tmp);
     lam = ema_calloc(Pmax, sizeof *lam);
     vec = ema_calloc(Pmax * vlen, sizeof *vec);
     vv = ema_calloc(2 * m, sizeof *vv);
+    az = ema_calloc(m * m, sizeof *az);
+    ipiv = ema_calloc(m, sizeof *ipiv);
     if (!cs || !sn || !w2 || !Rr || !L || !U || !M || !T || !Pre || !Pim || !hb || !A11 ||
-        !alpha || !comp || !wr || !wi || !vl || !vr || !beta || !tmp || !lam || !vec || !vv) {
+        !alpha || !comp || !wr || !wi || !beta || !tmp || !lam || !vec || !vv || !az || !ipiv) {
         st = ema_fail(err, EMA_ENOMEM, "pLSCF: out of memory (order %zu, %zu x %zu matrices)",
                       pmax, m, m);
         goto done;
@@ -401,8 +448,8 @@ ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_i
             for (size_t a = 0; a < m; a++)
                 for (size_t c = 0; c < m; c++)
                     comp[(P - m + a) + (j * m + c) * P] = -alpha[j * m + a + c * n1];
-        info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'V', 'V', (lapack_int)P, comp, (lapack_int)P, wr,
-                             wi, vl, (lapack_int)P, vr, (lapack_int)P);
+        info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)P, comp, (lapack_int)P, wr,
+                             wi, NULL, 1, NULL, 1);
         if (info != 0) {
             if (info < 0) {
                 st = ema_fail(err, EMA_EINTERNAL, "pLSCF: eigenvalues failed (info %d)",
@@ -448,14 +495,9 @@ ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_i
             double fd = cimag(l) / TWO_PI;
             if (creal(l) >= 0 || fd < f_lo || fd > f_hi)
                 continue;
-            /* right (v, first block) and left (g, last block; u = conj(g)) eigenvectors */
-            size_t jr = wi[j] > 0 ? j : j - 1;
-            double sg = wi[j] > 0 ? 1 : -1;
+            /* right and left null vectors of A(z): A(z) v = 0, u^T A(z) = 0 */
             double complex *v = vv, *u = vv + m;
-            for (size_t a = 0; a < m; a++) {
-                v[a] = vr[a + jr * P] + I * sg * vr[a + (jr + 1) * P];
-                u[a] = conj(vl[(P - m + a) + jr * P] + I * sg * vl[(P - m + a) + (jr + 1) * P]);
-            }
+            null_vectors(alpha, n1, p, m, z, az, ipiv, v, u);
             /* residue direction: psi_o = B_o(z) v, the vector psi u^T */
             for (size_t o = 0; o < no; o++) {
                 const double *bo = beta + o * np1 * m;
@@ -481,7 +523,7 @@ done:
     if (bld.d)
         ema_stab_diagram_free(bld.d);
     free(cs), free(sn), free(w2), free(Rr), free(L), free(U), free(M), free(T), free(Pre);
-    free(Pim), free(hb), free(A11), free(alpha), free(comp), free(wr), free(wi), free(vl);
-    free(vr), free(beta), free(tmp), free(lam), free(vec), free(vv), free(lo.frf);
+    free(Pim), free(hb), free(A11), free(alpha), free(comp), free(wr), free(wi);
+    free(beta), free(tmp), free(lam), free(vec), free(vv), free(az), free(ipiv), free(lo.frf);
     return st;
 }
