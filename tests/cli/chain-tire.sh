@@ -112,5 +112,43 @@ compare_full() {
 }
 check "full campaign: identified modes are the model's; families resolved" compare_full
 sed 's/^/# /' "$tmp/out.$n"
+
+# pLSCF on the same FRFs with its defaults: the 34 hammer points are the matrix dimension, in
+# which modes of different wavenumber have orthogonal participation vectors, orders 2..12.
+# Every identified mode lies within 0.3 % of a model mode; same-direction n = 0..9 and
+# opposite-direction n = 5..11 are found within 0.1 % (damping 5 %), and at least two of the
+# opposite-direction n = 0..4 (188-193 Hz, less than 0.5 % apart, which LSCE does not separate).
+check "full campaign: modes by pLSCF" "$ema" modes "$tmp/full/frf.uff" --method plscf \
+    -o "$tmp/full/modes-plscf.json" -q
+compare_plscf() {
+    pairs "$tmp/full/modes-plscf.json" >"$tmp/full/found-plscf.txt"
+    awk -v found="$tmp/full/found-plscf.txt" '
+        BEGIN { while ((getline line < found) > 0) { split(line, a, " "); nf++; ff[nf] = a[1]; fz[nf] = a[2] } }
+        { nt++; tf[nt] = $1; tz[nt] = $2; fam[nt] = $3; wn[nt] = $4 }
+        END {
+            bad = 0
+            for (i = 1; i <= nf; i++) {
+                best = 0
+                for (j = 1; j <= nt; j++)
+                    if (!best || (ff[i] - tf[j])^2 < (ff[i] - tf[best])^2) best = j
+                ef = (ff[i] - tf[best]) / tf[best]; ez = (fz[i] - tz[best]) / tz[best]
+                printf "found %.3f Hz %.4f  model %s n=%d %.3f Hz %.4f  (%+.3f %%, %+.1f %%)\n", ff[i], fz[i], fam[best], wn[best], tf[best], tz[best], 100 * ef, 100 * ez
+                if (ef > 0.003 || ef < -0.003) bad = 1
+                if (ef < 0.001 && ef > -0.001 && ez < 0.05 && ez > -0.05) hit[best] = 1
+            }
+            close_found = 0
+            for (j = 1; j <= nt; j++) {
+                if (hit[j]) list[fam[j]] = list[fam[j]] " " wn[j]
+                if (hit[j] && fam[j] == "opposite-direction" && wn[j] <= 4) close_found++
+                need = (fam[j] == "same-direction" && wn[j] <= 9) || (fam[j] == "opposite-direction" && wn[j] >= 5)
+                if (need && !hit[j]) { printf "model mode %s n=%d %.3f Hz not found within 0.1 %%\n", fam[j], wn[j], tf[j]; bad = 1 }
+            }
+            for (f in list) printf "%s: n =%s\n", f, list[f]
+            if (close_found < 2) { printf "only %d of opposite-direction n = 0..4 found\n", close_found; bad = 1 }
+            exit bad
+        }' "$tmp/full/truth.txt"
+}
+check "full campaign: pLSCF separates close opposite-direction modes" compare_plscf
+sed 's/^/# /' "$tmp/out.$n"
 echo "1..$n"
 exit 0
