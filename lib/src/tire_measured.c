@@ -412,8 +412,10 @@ ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measur
         ema_tire_classification c;
         ema_tire_family fam = EMA_TIRE_FAMILY_UNKNOWN;
         int wn = -1;
-        if (ema_tire_mode_classify(set, k, 0, &c, NULL) == EMA_OK &&
-            c.family != EMA_TIRE_FAMILY_UNKNOWN && c.n >= 0) {
+        ema_status cs = ema_tire_mode_classify(set, k, 0, &c, NULL);
+        if (cs == EMA_OK && c.n >= 0 && c.harmonic_fraction < EMA_TIRE_MIN_HARMONIC_FRACTION)
+            continue; /* no single harmonic: the mixed shape of modes not resolved */
+        if (cs == EMA_OK && c.family != EMA_TIRE_FAMILY_UNKNOWN && c.n >= 0) {
             fam = c.family;
             wn = c.n;
         } else if (mo->n >= 0 && ema_tire_family_parse(mo->family, &fam) == 0) {

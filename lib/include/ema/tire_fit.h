@@ -177,9 +177,15 @@ typedef struct ema_tire_classification {
 EMA_API ema_status ema_tire_mode_classify(const ema_mode_set *set, size_t k, int n_max,
                                           ema_tire_classification *out, ema_error *err);
 
+/* Smallest share of a mode shape's tread energy in its dominant harmonic for the mode to be
+ * used as a measured (family, n) mode: below it the shape mixes harmonics, as identified shapes
+ * of modes too close to be resolved do. */
+#define EMA_TIRE_MIN_HARMONIC_FRACTION 0.8
+
 /* Build a measured table from a mode set: each mode classified (modes without a family or
- * harmonic are skipped; when the set has no tread geometry at all, a mode's own family and n
- * fields are used if set). Returns EMA_OK, EMA_ENOMEM, EMA_ENODATA (no usable mode). */
+ * harmonic, or whose harmonic fraction is below EMA_TIRE_MIN_HARMONIC_FRACTION, are skipped;
+ * when the set has no tread geometry at all, a mode's own family and n fields are used if set).
+ * Returns EMA_OK, EMA_ENOMEM, EMA_ENODATA (no usable mode). */
 EMA_API ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measured **out,
                                                 ema_error *err);
 
