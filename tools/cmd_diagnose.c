@@ -42,14 +42,34 @@ static void usage(FILE *out)
             "  -h, --help        this text\n");
 }
 
-/* give the FRF set's points the parts of the campaign's points */
+/* give the FRF set's points the parts of the campaign's points (the campaign's points table
+ * when the FRF file has none, as UFF 58 files do not) */
 static void parts_from_campaign(ema_frf_set *set, const ema_campaign *camp)
 {
+    if (set->n_points == 0 &&
+        ema_frf_set_set_points(set, camp->points, camp->n_points, NULL) == EMA_OK)
+        return;
     for (size_t i = 0; i < set->n_points; i++) {
         const ema_point *q = ema_campaign_point(camp, set->points[i].node);
         if (q && q->part[0])
             snprintf(set->points[i].part, sizeof set->points[i].part, "%s", q->part);
     }
+}
+
+/* 1 if path (not stdin) starts with '{' after white space: an ema-modes-1 file */
+static int is_modes_file(const char *path)
+{
+    if (strcmp(path, "-") == 0)
+        return 0;
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return 0;
+    int c;
+    do
+        c = getc(fp);
+    while (c == ' ' || c == '\t' || c == '\n' || c == '\r');
+    fclose(fp);
+    return c == '{';
 }
 
 int cmd_diagnose(int argc, char **argv)
@@ -128,8 +148,20 @@ int cmd_diagnose(int argc, char **argv)
         cfg.start.effect = EMA_TIRE_EFFECT_NONE;
     }
     ema_tire_measured *meas = NULL;
-    if (ema_tire_measured_read(meas_path, &meas, &err))
+    if (is_modes_file(meas_path)) {
+        /* identified modes: classified from the shapes, rim modes left out */
+        ema_mode_set *ms = NULL;
+        if (ema_modes_read(meas_path, &ms, &err))
+            return cli_fail(cmd, &err);
+        ema_status ms_st = ema_diagnose_measured_from_modes(ms, &meas, NULL, &err);
+        ema_mode_set_free(ms);
+        if (ms_st) {
+            cli_error(cmd, "%s: %s", meas_path, ema_error_detail(&err));
+            return EXIT_RUNTIME;
+        }
+    } else if (ema_tire_measured_read(meas_path, &meas, &err)) {
         return cli_fail(cmd, &err);
+    }
     int rc = EXIT_RUNTIME;
     ema_diagnose_frf_evidence ev;
     int have_ev = 0;

@@ -421,6 +421,19 @@ ema_status ema_diagnose_run(const ema_tire_measured *meas, const ema_diagnose_fr
             frf->rim_to_tread_db < -40.0)
             cd->vetoed = 1;
     }
+    /* a rim that responds above the noise (FRF evidence) contradicts every extension with a
+     * fixed rim, provided the flexible rim itself beats the baseline decisively */
+    if (frf && frf->has_rim && frf->rim_to_tread_db >= -40.0) {
+        const ema_diagnose_candidate *rc = NULL;
+        for (int k = 1; k < n_cand; k++)
+            if (r->cand[k].effect == EMA_TIRE_EFFECT_RIM_FLEXIBILITY && r->cand[k].ok)
+                rc = &r->cand[k];
+        if (rc && rc->aicc - cb->aicc <= cfg->aicc_margin &&
+            rc->cv_rms_error_pct * cfg->cv_ratio <= cb->cv_rms_error_pct)
+            for (int k = 1; k < n_cand; k++)
+                if (r->cand[k].effect != EMA_TIRE_EFFECT_RIM_FLEXIBILITY)
+                    r->cand[k].vetoed = 1;
+    }
     /* ranking and decision */
     r->best = 0;
     r->runner_up = 0;
@@ -470,8 +483,8 @@ ema_status ema_diagnose_frf_evidence_compute(const ema_frf_set *set,
     long drive = -1;
     for (size_t q = 0; q < set->n_frf; q++) {
         int node = set->resp_node[q];
-        int is_t = part_is(set, node, "tread", 1, 999);
         int is_r = part_is(set, node, "rim", 201, 201) || node == 2001;
+        int is_t = !is_r && part_is(set, node, "tread", 1, 999);
         if (!is_t && !is_r)
             continue;
         double s = 0.0;
@@ -528,6 +541,64 @@ ema_status ema_diagnose_frf_evidence_compute(const ema_frf_set *set,
                 kb = k;
         if (kb > k0 + 1 && kb + 1 < k1 && cabs(h[kb]) < 0.5 * fmin(cabs(h[k0]), cabs(h[k1])))
             ev->antiresonance_hz[ev->n_antiresonances++] = set->f0_hz + set->df_hz * (double)kb;
+    }
+    return EMA_OK;
+}
+
+/* ---- measured modes from identified shapes ---- */
+
+/* 1 if mode k of set is a rim mode (see diagnose.h) */
+static int is_rim_mode(const ema_mode_set *set, size_t k)
+{
+    ema_tire_classification c;
+    if (ema_tire_mode_classify(set, k, 0, &c, NULL) != EMA_OK || c.n < 0)
+        return 0;
+    double tread2 = 0.0, rim = 0.0;
+    for (size_t j = 0; j < set->n_dof; j++) {
+        int dir = set->dof_dir[j];
+        const ema_point *pt = ema_mode_set_point(set, set->dof_node[j]);
+        if ((dir != EMA_DIR_RADIAL && dir != -EMA_DIR_RADIAL) || !pt)
+            continue;
+        double a = cabs(set->modes[k].shape[j]);
+        if (strcmp(pt->part, "tread") == 0 && isfinite(pt->angle_deg))
+            tread2 += a * a;
+        else if (strcmp(pt->part, "rim") == 0)
+            rim = fmax(rim, a);
+    }
+    /* amplitude of the dominant harmonic: its share of the mean square, times 2 for n > 0 */
+    double amp = sqrt((c.n == 0 ? 1.0 : 2.0) * c.harmonic_fraction * tread2 / c.n_tread);
+    return rim > amp;
+}
+
+ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set, ema_tire_measured **out,
+                                            size_t *n_rim, ema_error *err)
+{
+    if (n_rim)
+        *n_rim = 0;
+    ema_status st = ema_tire_measured_from_modes(set, out, err);
+    if (st)
+        return st;
+    ema_tire_measured *m = *out;
+    size_t keep = 0, left = 0;
+    for (size_t i = 0; i < m->n_modes; i++) {
+        int rim = 0;
+        for (size_t k = 0; k < set->n_modes; k++)
+            if (set->modes[k].index == m->modes[i].order) {
+                rim = is_rim_mode(set, k);
+                break;
+            }
+        if (rim)
+            left++;
+        else
+            m->modes[keep++] = m->modes[i];
+    }
+    m->n_modes = keep;
+    if (n_rim)
+        *n_rim = left;
+    if (keep == 0) {
+        ema_tire_measured_free(m);
+        *out = NULL;
+        return ema_fail(err, EMA_ENODATA, "every classified mode is a rim mode");
     }
     return EMA_OK;
 }

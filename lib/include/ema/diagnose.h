@@ -52,6 +52,15 @@ EMA_API ema_status ema_diagnose_frf_evidence_compute(const ema_frf_set *set,
                                                      ema_diagnose_frf_evidence *ev,
                                                      ema_error *err);
 
+/* Measured modes for the diagnosis from identified modes (an ema-modes-1 set with a points
+ * table): ema_tire_measured_from_modes() without the rim modes, modes whose largest radial
+ * motion at a point of part "rim" exceeds the amplitude of the tread's dominant harmonic (the
+ * rim on its mounting rather than a mode of a tire family; with a fixed rim there are none).
+ * n_rim (may be NULL) receives the number left out. Returns as ema_tire_measured_from_modes(). */
+EMA_API ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set,
+                                                   ema_tire_measured **out, size_t *n_rim,
+                                                   ema_error *err);
+
 /* One fitted candidate. */
 typedef struct ema_diagnose_candidate {
     ema_tire_effect effect;
