@@ -35,7 +35,11 @@ $EMA simulate --params "$IN/tire.json" --points 17 --segments 68 -q -o "$IN/sim"
 $EMA frf "$IN/sim/campaign.json" -q -o "$IN/frf.uff" || echo "# ema frf failed"
 before=$(fingerprint "$IN")
 resp=$(seq -s, 0 20 340)
-big=(tire frf --params "$IN/tire.json" --excite 0 --respond "$resp" --band 0:400 --df 0.02)
+# Under a wrapper (valgrind) every run is tens of times slower: smaller runs last long enough.
+df=0.02
+sim_size=()
+if [ -n "${EMA_WRAPPER:-}" ]; then df=0.2; sim_size=(--points 17 --segments 68); fi
+big=(tire frf --params "$IN/tire.json" --excite 0 --respond "$resp" --band 0:400 --df "$df")
 
 # 1-2: a signal while the output is being written (the temporary file exists)
 for sig in INT TERM; do
@@ -64,7 +68,7 @@ check "uninterrupted: no temporary file" no_leftovers "$OUT"
 rm -f "$OUT"/*
 
 # 4-5: ema simulate, interrupted while computing and while writing its files
-$EMA simulate --params "$IN/tire.json" -q -o "$OUT/sim" &
+$EMA simulate --params "$IN/tire.json" "${sim_size[@]}" -q -o "$OUT/sim" &
 pid=$!
 sleep 0.3
 kill -INT "$pid"
@@ -72,7 +76,7 @@ check "simulate, SIGINT while computing: exit 130" status_is "$pid" 130
 check "simulate, SIGINT while computing: no file left" \
     sh -c "[ ! -e '$OUT/sim' ] || [ -z \"\$(find '$OUT/sim' -mindepth 1)\" ]"
 rm -rf "$OUT/sim"
-$EMA simulate --params "$IN/tire.json" -q -o "$OUT/sim" &
+$EMA simulate --params "$IN/tire.json" "${sim_size[@]}" -q -o "$OUT/sim" &
 pid=$!
 if wait_for "$OUT/sim/.tmp-simulate.*" 120; then kill -TERM "$pid"; seen=1; else seen=0; fi
 check "simulate, SIGTERM while writing: the signal came while files were being written" \
