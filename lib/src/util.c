@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "ema/io.h"
@@ -44,6 +45,17 @@ ema_status ema_outfile_open(ema_outfile *of, const char *path, ema_error *err)
         of->fp = stdout;
         return EMA_OK;
     }
+    /* A device or FIFO (/dev/null, a pipe) is written in place: renaming a temporary file over
+     * it would replace the device node by a regular file. */
+    struct stat sb;
+    if (stat(path, &sb) == 0 && !S_ISREG(sb.st_mode)) {
+        if (S_ISDIR(sb.st_mode))
+            return ema_fail(err, EMA_EIO, "%s: is a folder, expected a file", path);
+        of->fp = fopen(path, "wb");
+        if (!of->fp)
+            return ema_fail(err, EMA_EIO, "%s: cannot open for writing: %s", path, strerror(errno));
+        return EMA_OK;
+    }
     ema_outfile_tmp_name(of->tmp_path, sizeof of->tmp_path, path, (long)getpid());
     of->fp = fopen(of->tmp_path, "wb");
     if (!of->fp) {
@@ -70,6 +82,8 @@ ema_status ema_outfile_commit(ema_outfile *of, ema_error *err)
     if (fclose(of->fp) != 0 && !bad)
         bad = 1, e = errno;
     of->fp = NULL;
+    if (!of->tmp_path[0]) /* written in place (a device or FIFO) */
+        return bad ? ema_fail(err, EMA_EIO, "%s: write failed: %s", of->path, strerror(e)) : EMA_OK;
     if (!bad && rename(of->tmp_path, of->path) != 0)
         bad = 1, e = errno;
     if (bad) {
