@@ -153,7 +153,7 @@ int cmd_diagnose(int argc, char **argv)
         ema_mode_set *ms = NULL;
         if (ema_modes_read(meas_path, &ms, &err))
             return cli_fail(cmd, &err);
-        ema_status ms_st = ema_diagnose_measured_from_modes(ms, &meas, NULL, &err);
+        ema_status ms_st = ema_diagnose_measured_from_modes(ms, &cfg.start, &meas, NULL, &err);
         ema_mode_set_free(ms);
         if (ms_st) {
             cli_error(cmd, "%s: %s", meas_path, ema_error_detail(&err));

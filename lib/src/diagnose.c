@@ -547,8 +547,8 @@ ema_status ema_diagnose_frf_evidence_compute(const ema_frf_set *set,
 
 /* ---- measured modes from identified shapes ---- */
 
-/* 1 if mode k of set is a rim mode (see diagnose.h) */
-static int is_rim_mode(const ema_mode_set *set, size_t k)
+/* 1 if mode k of set is a rim mode or, with p, has a modal mass far from 1 (diagnose.h) */
+static int left_out(const ema_mode_set *set, size_t k, const ema_tire_params *p)
 {
     ema_tire_classification c;
     if (ema_tire_mode_classify(set, k, 0, &c, NULL) != EMA_OK || c.n < 0)
@@ -567,14 +567,24 @@ static int is_rim_mode(const ema_mode_set *set, size_t k)
     }
     /* amplitude of the dominant harmonic: its share of the mean square, times 2 for n > 0 */
     double amp = sqrt((c.n == 0 ? 1.0 : 2.0) * c.harmonic_fraction * tread2 / c.n_tread);
-    return rim > amp;
+    if (rim > amp)
+        return 1;
+    if (p && strcmp(set->scaling, "mass-normalised") == 0 && isfinite(c.sidewall_ratio)) {
+        double v = amp * c.sidewall_ratio;
+        double mm = (c.n == 0 ? 2.0 : 1.0) * M_PI * p->belt_radius_m *
+                    (p->tread_mass_kg_per_m * amp * amp + p->sidewall_mass_kg_per_m * v * v);
+        if (!(mm >= 0.5 && mm <= 2.0))
+            return 1;
+    }
+    return 0;
 }
 
-ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set, ema_tire_measured **out,
-                                            size_t *n_rim, ema_error *err)
+ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set, const ema_tire_params *p,
+                                            ema_tire_measured **out, size_t *n_left,
+                                            ema_error *err)
 {
-    if (n_rim)
-        *n_rim = 0;
+    if (n_left)
+        *n_left = 0;
     ema_status st = ema_tire_measured_from_modes(set, out, err);
     if (st)
         return st;
@@ -584,7 +594,7 @@ ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set, ema_tire_me
         int rim = 0;
         for (size_t k = 0; k < set->n_modes; k++)
             if (set->modes[k].index == m->modes[i].order) {
-                rim = is_rim_mode(set, k);
+                rim = left_out(set, k, p);
                 break;
             }
         if (rim)
@@ -593,12 +603,13 @@ ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set, ema_tire_me
             m->modes[keep++] = m->modes[i];
     }
     m->n_modes = keep;
-    if (n_rim)
-        *n_rim = left;
+    if (n_left)
+        *n_left = left;
     if (keep == 0) {
         ema_tire_measured_free(m);
         *out = NULL;
-        return ema_fail(err, EMA_ENODATA, "every classified mode is a rim mode");
+        return ema_fail(err, EMA_ENODATA, "every classified mode is a rim mode or has a modal "
+                        "mass far from the model's");
     }
     return EMA_OK;
 }

@@ -53,12 +53,17 @@ EMA_API ema_status ema_diagnose_frf_evidence_compute(const ema_frf_set *set,
                                                      ema_error *err);
 
 /* Measured modes for the diagnosis from identified modes (an ema-modes-1 set with a points
- * table): ema_tire_measured_from_modes() without the rim modes, modes whose largest radial
- * motion at a point of part "rim" exceeds the amplitude of the tread's dominant harmonic (the
- * rim on its mounting rather than a mode of a tire family; with a fixed rim there are none).
- * n_rim (may be NULL) receives the number left out. Returns as ema_tire_measured_from_modes(). */
+ * table): ema_tire_measured_from_modes() without
+ * - rim modes: the largest radial motion at a point of part "rim" exceeds the amplitude of the
+ *   tread's dominant harmonic (the rim on its mounting, not a mode of a tire family);
+ * - when the shapes are mass-normalised and p is not NULL: modes whose modal mass with the
+ *   masses of p, (2 pi R if n = 0, else pi R) (m_t W^2 + m_s V^2) with W the tread harmonic's
+ *   amplitude and V = W times the sidewall ratio, is outside [0.5, 2] (a family mode of the
+ *   model has 1: far from it, the pole is a spurious one of the identification).
+ * n_left (may be NULL) receives the number left out. Returns as ema_tire_measured_from_modes(). */
 EMA_API ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set,
-                                                   ema_tire_measured **out, size_t *n_rim,
+                                                   const ema_tire_params *p,
+                                                   ema_tire_measured **out, size_t *n_left,
                                                    ema_error *err);
 
 /* One fitted candidate. */
