@@ -281,6 +281,38 @@ static void coherence_weighting(void **state)
     ema_frf_set_free(clean);
 }
 
+/* The clear-diagram basis (z = exp(-i w dt), A_p = I): computational poles come out unstable,
+ * so at order 20 (120 poles) the band holds hardly more physical poles than modes, against
+ * about 60 with the default basis; its poles are less accurate (measured: 0.024 % and 2.2 %
+ * against 0.0022 % and 0.74 %). */
+static void clear_diagram(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 11);
+    size_t n20[2] = {0, 0};
+    errs e[2];
+    for (int v = 0; v < 2; v++) {
+        ema_modal_config cfg = band_cfg(20, 330, 20);
+        cfg.plscf_clear_diagram = v;
+        ema_stab_diagram *d = NULL;
+        assert_int_equal(ema_plscf_poles(s, &cfg, &d, NULL), EMA_OK);
+        for (size_t i = 0; i < d->n_poles; i++)
+            n20[v] += d->poles[i].order == 20;
+        ema_stab_diagram_free(d);
+        print_message("# %s basis: %zu physical poles at order 20\n", v ? "clear-diagram" : "default",
+                      n20[v]);
+        e[v] = identify(s, &m, &cfg, 1);
+    }
+    assert_true(n20[1] <= 2 * m.n_modes);
+    assert_true(n20[0] > 4 * m.n_modes);
+    assert_int_equal(e[1].n_matched, m.n_modes);
+    assert_true(e[1].freq < 5e-4);
+    assert_true(e[1].damp < 0.04);
+    assert_true(e[0].freq < e[1].freq);
+    ema_frf_set_free(s);
+}
+
 static void bad_settings(void **state)
 {
     (void)state;
@@ -313,6 +345,7 @@ int main(void)
         cmocka_unit_test(exp_window_removed),
         cmocka_unit_test(dimensions),
         cmocka_unit_test(coherence_weighting),
+        cmocka_unit_test(clear_diagram),
         cmocka_unit_test(bad_settings),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -37,6 +37,8 @@ static void usage(FILE *out)
             "      --dimension SIDE  plscf: matrix dimension m of a responses x references grid,\n"
             "                        larger (default), smaller or references\n"
             "      --weight W        plscf: unit (default) or coherence (1/variance)\n"
+            "      --clear-diagram   plscf: basis exp(-i w dt) with A_p = I: computational poles\n"
+            "                        unstable (a clear diagram), poles less accurate\n"
             "  -q, --quiet           no progress\n"
             "  -h, --help            this text\n");
 }
@@ -127,6 +129,7 @@ int cmd_modes(int argc, char **argv)
         {"uff55", required_argument, NULL, 'U'},  {"campaign", required_argument, NULL, 'c'},
         {"no-residuals", no_argument, NULL, 'R'}, {"quiet", no_argument, NULL, 'q'},
         {"dimension", required_argument, NULL, 'D'}, {"weight", required_argument, NULL, 'W'},
+        {"clear-diagram", no_argument, NULL, 'K'},
         {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
     const char *out = NULL, *stab = NULL, *stab_csv = NULL, *uff55 = NULL, *campaign = NULL;
     const char *method = "lsce";
@@ -185,6 +188,7 @@ int cmd_modes(int argc, char **argv)
                 return cli_usage(CMD, "--dimension %s: expected larger, smaller or references",
                                  optarg);
             break;
+        case 'K': cfg.plscf_clear_diagram = 1; break;
         case 'W':
             if (!strcmp(optarg, "unit"))
                 cfg.plscf_weighting = EMA_PLSCF_WEIGHT_UNIT;

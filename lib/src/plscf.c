@@ -290,13 +290,16 @@ ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_i
         for (size_t i = 0; i < N * no * m; i++)
             hb[i] *= sc;
     }
-    /* Basis: cos and sin of d theta_k, theta_k = 2 pi f_k dt, lags d = 0..pmax. */
+    /* Basis: cos and sin of d theta_k, theta_k = 2 pi f_k dt, lags d = 0..pmax; the clear
+     * diagram variant uses z = exp(-i w dt) (sin negated) and maps its roots back by 1/z. */
+    const int clean = cfg.plscf_clear_diagram != 0;
+    const double bsign = clean ? -1 : 1;
     for (size_t k = 0; k < N; k++) {
         double th = TWO_PI * ema_frf_set_freq(set, k0 + k) * dt;
         th = fmod(th, TWO_PI);
         for (size_t d = 0; d < np1; d++) {
             cs[k + d * N] = cos((double)d * th);
-            sn[k + d * N] = sin((double)d * th);
+            sn[k + d * N] = bsign * sin((double)d * th);
         }
     }
 
@@ -482,7 +485,8 @@ ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_i
          * falls in [k pi, (k + 1) pi] is the pole of the band. */
         for (size_t j = 0; j < P; j++) {
             double complex z = wr[j] + I * wi[j];
-            double t = carg(z) - kfold * M_PI;
+            double complex zp = clean ? 1 / z : z;
+            double t = carg(zp) - kfold * M_PI;
             t = fmod(t, TWO_PI);
             if (t < 0)
                 t += TWO_PI;
@@ -490,7 +494,7 @@ ema_status ema_plscf_poles(const ema_frf_set *set, const ema_modal_config *cfg_i
             memset(vec + j * vlen, 0, vlen * sizeof *vec);
             if (wi[j] == 0 || t > M_PI || cabs(z) <= 0)
                 continue;
-            double complex l = log(cabs(z)) / dt + I * (kfold * M_PI + t) / dt;
+            double complex l = log(cabs(zp)) / dt + I * (kfold * M_PI + t) / dt;
             lam[j] = l;
             double fd = cimag(l) / TWO_PI;
             if (creal(l) >= 0 || fd < f_lo || fd > f_hi)

@@ -49,6 +49,12 @@ typedef struct ema_modal_config {
     int plscf_weighting;    /* pLSCF: EMA_PLSCF_WEIGHT_UNIT (default) or
                                EMA_PLSCF_WEIGHT_COHERENCE (1/variance from the coherence, when
                                the set carries it; unit otherwise) */
+    int plscf_clear_diagram; /* pLSCF basis: 0 (default) z = exp(+i w dt) with A_p = I (the
+                               more accurate poles; computational poles are mostly stable and
+                               left to the MAC criterion and the clustering); 1 = z =
+                               exp(-i w dt) with A_p = I, where computational poles come out
+                               unstable (a clear diagram) but the poles measured less accurate
+                               (docs/modal.md) */
 } ema_modal_config;
 
 /* pLSCF matrix dimension: by reciprocity (H_ij = H_ji) either side of the grid can play the
