@@ -11,9 +11,6 @@ endforeach
 
 lib_deps = [m_dep, thread_dep, fftw_dep, lapacke_dep, lapack_dep, sndfile_dep, jansson_dep]
 lib_c_args = ['-DEMA_VERSION_STRING="' + meson.project_version() + '"']
-if fs.exists('src/plscf.c')
-  lib_c_args += '-DEMA_HAVE_PLSCF=1'
-endif
 if plplot_dep.found()
   lib_deps += plplot_dep
   lib_c_args += '-DEMA_HAVE_PLPLOT=1'

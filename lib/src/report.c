@@ -155,22 +155,10 @@ static ema_status run_poles(const ema_frf_set *set, const ema_report_config *cfg
 {
     note[0] = '\0';
     int plscf = cfg->method && strcmp(cfg->method, "plscf") == 0;
-#ifdef EMA_HAVE_PLSCF
     ema_status (*poles)(const ema_frf_set *, const ema_modal_config *, ema_stab_diagram **,
                         ema_error *) = plscf ? ema_plscf_poles : ema_lsce_poles;
-    if (plscf && cfg->order_max == 0) {
-        /* as ema modes: m P poles at order P, about 120 at the highest order, at least 8 */
-        size_t m = ema_plscf_dimension(set, mc);
-        int pm = (int)((120 + m - 1) / m);
-        mc->order_max = pm < 8 ? 8 : pm > 60 ? 60 : pm;
-    }
-#else
-    ema_status (*poles)(const ema_frf_set *, const ema_modal_config *, ema_stab_diagram **,
-                        ema_error *) = ema_lsce_poles;
-    if (plscf)
-        snprintf(note, cap, "pLSCF is not part of this build: poles by LSCE. ");
-    plscf = 0;
-#endif
+    if (plscf && cfg->order_max == 0)
+        mc->order_max = ema_plscf_default_order_max(set, mc); /* as ema modes */
     if (mc->order_min > mc->order_max)
         mc->order_min = mc->order_max;
     *method = plscf ? "plscf" : "lsce";
@@ -220,12 +208,17 @@ static ema_status write_tire_fit(const char *dir, const ema_tire_measured *meas,
     ema_status st = ema_outfile_open(&of, path, err);
     if (st)
         return st;
+    /* a standard error the fit could not give (ill-conditioned Jacobian) is an empty field,
+     * never NaN */
     fprintf(of.fp, "order,family,n,measured_hz,predicted_hz,predicted_std_hz,error_pct,fitted\n");
     for (size_t i = 0; i < meas->n_modes; i++) {
         const ema_tire_measured_mode *m = &meas->modes[i];
-        fprintf(of.fp, "%d,%s,%d,%.6f,%.6f,%.6g,%.4f,%d\n", m->order,
-                ema_tire_family_name(m->family), m->n, m->frequency_hz, r->predicted_hz[i],
-                r->predicted_std_hz[i], r->error_pct[i], r->used[i]);
+        char sd[32] = "";
+        if (isfinite(r->predicted_std_hz[i]))
+            snprintf(sd, sizeof sd, "%.6g", r->predicted_std_hz[i]);
+        fprintf(of.fp, "%d,%s,%d,%.6f,%.6f,%s,%.4f,%d\n", m->order,
+                ema_tire_family_name(m->family), m->n, m->frequency_hz, r->predicted_hz[i], sd,
+                r->error_pct[i], r->used[i]);
     }
     if ((st = ema_outfile_commit(&of, err)))
         return st;
@@ -233,10 +226,15 @@ static ema_status write_tire_fit(const char *dir, const ema_tire_measured *meas,
     if ((st = ema_outfile_open(&of, path, err)))
         return st;
     fprintf(of.fp, "parameter,unit,value,std_error,rel_std_error_pct\n");
-    for (int j = 0; j < r->n_free; j++)
-        fprintf(of.fp, "%s,%s,%.8g,%.6g,%.4f\n", ema_tire_fit_param_name(r->free_id[j]),
-                ema_tire_fit_param_unit(r->free_id[j]), r->value[j], r->std_error[j],
-                100 * r->rel_std_error[j]);
+    for (int j = 0; j < r->n_free; j++) {
+        char sd[32] = "", rel[32] = "";
+        if (isfinite(r->std_error[j]) && isfinite(r->rel_std_error[j])) {
+            snprintf(sd, sizeof sd, "%.6g", r->std_error[j]);
+            snprintf(rel, sizeof rel, "%.4f", 100 * r->rel_std_error[j]);
+        }
+        fprintf(of.fp, "%s,%s,%.8g,%s,%s\n", ema_tire_fit_param_name(r->free_id[j]),
+                ema_tire_fit_param_unit(r->free_id[j]), r->value[j], sd, rel);
+    }
     fprintf(of.fp, "objective,-,%.6g,,\n", r->objective);
     fprintf(of.fp, "modes_fitted,-,%zu,,\n", r->n_used);
     if ((st = ema_outfile_commit(&of, err)))
