@@ -12,8 +12,16 @@
 # - Rayleigh damping of 0.8-1.1 % (0.4 times the GL073A defaults): at the default 2-2.6 % the
 #   half-power bandwidths of the opposite-direction modes (10 Hz at 200 Hz) exceed their spacing,
 #   and the identified shapes mix neighbouring wavenumbers so that they cannot be classified;
-# - one hit per tread point, 34 points, 50 dB SNR: the chain of a case takes about 3-4 s;
+# - one hit per tread point, 34 points, 50 dB SNR: the chain of a case takes about 3 s of CPU;
+# - modes are identified in two bands, 30-152 Hz and 198-312 Hz (order 30), merged into one
+#   ema-modes-1 file: between them lie the sidewall cluster of same-direction n >= 9 modes
+#   (160-175 Hz, 0.1-2 % apart) and the opposite-direction n = 0..5 (within 190 +- 7 Hz), which
+#   the modal stage does not separate;
 # - the diagnosis fits the finite-difference model of the simulated tire (--n-segments 102).
+# The responses are at 0 degrees, where the sin(n theta) member of each doublet has a node: no
+# split doublet is measured, and nonuniformity and sensor-mass are found from the shifts of the
+# cos(n theta) members; the rim channel (a moving rim or noise) separates rim-flexibility from
+# nonuniformity, which both move only n = 1.
 # The modal stage separates modes at least about 0.5 % apart (docs/modal.md): the strengths are
 # chosen so that the hidden effect moves the identified modes by many times the identification
 # error (0.01-0.2 %).
