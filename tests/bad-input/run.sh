@@ -365,6 +365,39 @@ sed 's/"k1_n_per_m2": [0-9.e+]*/"k1_n_per_m2": 1e308/' "$B/tire.json" > "$W/p.js
 check "transfer functions of an overflowing model" 1 "tire frf" p.json "singular or overflow" -- \
   tire frf --params p.json --excite 0 --respond 0 -o out/f.uff
 
+# ---------------------------------------------------------------- outputs that are not regular files
+# A FIFO (and, as root, a character device like /dev/null) given as output is written in place:
+# renaming a temporary file over it would replace the node by a regular file.
+new_case
+mkfifo "$W/out/pipe"
+cat "$W/out/pipe" > "$W/piped.json" &
+reader=$!
+n=$((n + 1))
+${EMA_WRAPPER:-} "$EMA_BIN" tire params -o "$W/out/pipe" 2> "$W/stderr.txt"
+rc=$?
+wait "$reader"
+if [ "$rc" -eq 0 ] && [ -p "$W/out/pipe" ] && grep -q '"ema-tire-1"' "$W/piped.json" &&
+   [ -z "$(find "$W" -name '*.tmp.*')" ]; then
+  echo "ok $n - a FIFO output is written through, and stays a FIFO"
+else
+  echo "not ok $n - a FIFO output is written through, and stays a FIFO (exit $rc)"
+fi
+n=$((n + 1))
+if [ "$(id -u)" -eq 0 ] && mknod -m 666 "$W/out/null" c 1 3 2> /dev/null; then
+  ${EMA_WRAPPER:-} "$EMA_BIN" tire params -o "$W/out/null" 2> "$W/stderr.txt"
+  rc=$?
+  if [ "$rc" -eq 0 ] && [ -c "$W/out/null" ] && [ -z "$(find "$W" -name '*.tmp.*')" ]; then
+    echo "ok $n - a character device output (a copy of /dev/null) stays a device"
+  else
+    echo "not ok $n - a character device output (a copy of /dev/null) stays a device (exit $rc)"
+  fi
+else
+  echo "ok $n - a character device output stays a device # SKIP needs root for mknod"
+fi
+new_case
+mkdir "$W/dir.json"
+check "a folder given as output" 1 "tire params" dir.json "is a folder" -- tire params -o dir.json
+
 # ---------------------------------------------------------------- fuzzing regressions
 # Every input a fuzz harness once crashed on (fuzz/regressions/<reader>/) goes through the tool
 # that reads it: exit 0 or 1 only, a message of one line when 1, nothing left behind.
@@ -406,7 +439,7 @@ done
 # file (ema_outfile), and libsndfile opens files for reading only (writes go through an outfile).
 n=$((n + 1))
 bad=$(cd "$EMA_SOURCE_ROOT" && grep -nE '[^a-z_]fopen\(' lib/src/*.c tools/*.c |
-  grep -vE 'fopen\([^,]+, "rb"\)|fopen\(of->tmp_path, "wb"\)'
+  grep -vE 'fopen\([^,]+, "rb"\)|^lib/src/util.c:.*fopen\((of->tmp_path|path), "wb"\)'
   grep -nE '[^a-z_]sf_open\(' lib/src/*.c tools/*.c | grep -v 'SFM_READ'
   grep -nE '[^a-z_]open\(.*O_(WRONLY|RDWR|CREAT|TRUNC|APPEND)' lib/src/*.c tools/*.c)
 if [ -z "$bad" ]; then
