@@ -72,18 +72,27 @@ static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, s
         free(inter);
         return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
     }
+    /* deinterleave; any NaN or infinity makes the running sum of v * 0 NaN, so the search for
+     * the offending sample runs only then */
+    double poison = 0.0;
     for (size_t k = 0; k < n; k++)
         for (size_t c = 0; c < nch; c++) {
             double v = inter[k * nch + c];
-            if (v - v != 0) { /* NaN or infinite */
-                free(r);
-                free(data);
-                free(inter);
-                return ema_fail(err, EMA_EFORMAT, "%s: channel %zu, frame %zu: %s sample", name,
-                                c + 1, k, isnan(v) ? "NaN" : "infinite");
-            }
+            poison += v * 0.0;
             data[k + c * n] = v;
         }
+    if (poison != 0.0 || isnan(poison))
+        for (size_t k = 0; k < n; k++)
+            for (size_t c = 0; c < nch; c++) {
+                double v = inter[k * nch + c];
+                if (!isfinite(v)) {
+                    free(r);
+                    free(data);
+                    free(inter);
+                    return ema_fail(err, EMA_EFORMAT, "%s: channel %zu, frame %zu: %s sample",
+                                    name, c + 1, k, isnan(v) ? "NaN" : "infinite");
+                }
+            }
     free(inter);
     int sub = info->format & SF_FORMAT_SUBMASK;
     r->is_float = sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;

@@ -148,6 +148,28 @@ const char *ema_direction_name(int code)
     }
 }
 
+/* Write the decimal digits of x (< 10^ndig) as exactly ndig characters, zero-padded. */
+static void put_digits(char *dst, unsigned long long x, int ndig)
+{
+    /* two halves in 32-bit arithmetic: divisions by constants become multiplications */
+    if (ndig > 8) {
+        unsigned lo = (unsigned)(x % 100000000ULL);
+        unsigned long long hi = x / 100000000ULL;
+        put_digits(dst, hi, ndig - 8);
+        dst += ndig - 8;
+        for (int i = 7; i >= 0; i--) {
+            dst[i] = (char)('0' + lo % 10);
+            lo /= 10;
+        }
+        return;
+    }
+    unsigned v = (unsigned)x;
+    for (int i = ndig - 1; i >= 0; i--) {
+        dst[i] = (char)('0' + v % 10);
+        v /= 10;
+    }
+}
+
 int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
 {
     static const double p10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,
@@ -158,8 +180,11 @@ int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
     unsigned long long digits = 0;
     int e = 0;
     if (a != 0) {
-        e = (int)floor(log10(a));
-        for (int tries = 0; tries < 3; tries++) {
+        /* decimal exponent from the binary one (exact to within one), then corrected */
+        int b2;
+        frexp(a, &b2);
+        e = (int)floor((double)(b2 - 1) * 0.30102999566398120);
+        for (int tries = 0; tries < 4; tries++) {
             int k = prec - e; /* digits = round(a * 10^k) */
             double s = a;
             if (k >= 0) {
@@ -186,15 +211,12 @@ int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
     if (v < 0 || (v == 0 && signbit(v)))
         tmp[n++] = '-';
     char dig[24];
-    for (int i = prec; i >= 0; i--) {
-        dig[i] = (char)('0' + digits % 10);
-        digits /= 10;
-    }
+    put_digits(dig, digits, prec + 1);
     tmp[n++] = dig[0];
     if (prec > 0) {
         tmp[n++] = '.';
-        for (int i = 1; i <= prec; i++)
-            tmp[n++] = dig[i];
+        memcpy(tmp + n, dig + 1, (size_t)prec);
+        n += prec;
     }
     tmp[n++] = 'E';
     tmp[n++] = e < 0 ? '-' : '+';
