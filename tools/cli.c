@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "cli.h"
@@ -39,14 +40,37 @@ int cli_usage(const char *cmd, const char *fmt, ...)
 
 #define MAX_OUTPUTS 64
 static char tmp_names[MAX_OUTPUTS][4300];
+static char out_names[MAX_OUTPUTS][4096];
+static struct stat out_before[MAX_OUTPUTS]; /* the final path when registered */
+static int out_existed[MAX_OUTPUTS];
 static volatile sig_atomic_t n_tmp_names;
+
+/* Remove the temporary files, and the outputs this run already put in place: a regular file at a
+ * registered path that was not there, or was another file, when the path was registered. Only
+ * async-signal-safe calls (stat, unlink). */
+static void remove_outputs(void)
+{
+    for (int i = 0; i < n_tmp_names; i++) {
+        unlink(tmp_names[i]);
+        struct stat now;
+        if (stat(out_names[i], &now) == 0 && S_ISREG(now.st_mode) &&
+            (!out_existed[i] || now.st_ino != out_before[i].st_ino ||
+             now.st_dev != out_before[i].st_dev))
+            unlink(out_names[i]);
+    }
+}
 
 static void on_signal(int sig)
 {
-    for (int i = 0; i < n_tmp_names; i++)
-        unlink(tmp_names[i]);
+    remove_outputs();
     signal(sig, SIG_DFL);
     raise(sig);
+}
+
+void cli_discard_outputs(void)
+{
+    remove_outputs();
+    n_tmp_names = 0;
 }
 
 void cli_register_output(const char *path)
@@ -62,8 +86,11 @@ void cli_register_output(const char *path)
         sigaction(SIGTERM, &sa, NULL);
         sigaction(SIGHUP, &sa, NULL);
     }
-    ema_outfile_tmp_name(tmp_names[n_tmp_names], sizeof tmp_names[0], path, (long)getpid());
-    n_tmp_names++;
+    int i = n_tmp_names;
+    ema_outfile_tmp_name(tmp_names[i], sizeof tmp_names[0], path, (long)getpid());
+    snprintf(out_names[i], sizeof out_names[0], "%s", path);
+    out_existed[i] = stat(path, &out_before[i]) == 0;
+    n_tmp_names = i + 1;
 }
 
 int cli_progress_enabled(int quiet)

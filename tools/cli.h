@@ -31,6 +31,10 @@ int cli_usage(const char *cmd, const char *fmt, ...) __attribute__((format(print
  * (installs the handlers on first use). Up to 64 outputs. */
 void cli_register_output(const char *path);
 
+/* After a runtime error: remove the temporary files and every output of this run already in
+ * place, so that a failed run leaves no partial set of outputs (called by the dispatcher). */
+void cli_discard_outputs(void);
+
 /* True when progress lines should be printed (stderr is a terminal and not quiet). */
 int cli_progress_enabled(int quiet);
 

@@ -64,8 +64,12 @@ int main(int argc, char **argv)
         return 0;
     }
     for (size_t i = 0; commands[i].name; i++)
-        if (strcmp(argv[1], commands[i].name) == 0)
-            return commands[i].run(argc - 1, argv + 1);
+        if (strcmp(argv[1], commands[i].name) == 0) {
+            int rc = commands[i].run(argc - 1, argv + 1);
+            if (rc == EXIT_RUNTIME)
+                cli_discard_outputs();
+            return rc;
+        }
     fprintf(stderr, "ema: '%s' is not a command. See 'ema --help'.\n", argv[1]);
     return EXIT_USAGE;
 }

@@ -313,6 +313,16 @@ new_case
 mkdir -p "$W/hits"; cp "$B/hit.wav" "$W/hits/r1.wav"; campaign hits/r1.wav > "$W/c.json"
 check "zero threads" 2 frf "" "--threads" -- frf c.json -q -j 0 -o out/frf.uff
 
+# A run that fails after writing some of its outputs leaves none of them.
+new_case
+cp "$B/frf.uff" "$W/in.uff"
+check "modes: stabilization CSV and UFF 55 written, then the main output fails" 1 modes nodir/m.json \
+  "cannot create" -- modes in.uff -q --order-max 20 --stab-csv out/s.csv --uff55 out/m.uff -o nodir/m.json
+new_case
+cp "$B/modes.json" "$W/m.json"
+check "mac: CSV written, then the Markdown output fails" 1 mac nodir/x.md "cannot create" -- \
+  mac m.json -o out/mac.csv --md nodir/x.md
+
 # ---------------------------------------------------------------- numerical faults (ema modes)
 # rewrite_data MODE: the FRF file with every value of record 12 (the data lines of each dataset)
 # replaced, keeping the fixed-width 4E20.12 layout: "zero" or "noise" (uniform in [-0.5, 0.5)).
