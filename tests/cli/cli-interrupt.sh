@@ -110,6 +110,22 @@ else
 fi
 check "frf, SIGINT: no temporary file" no_leftovers "$OUT"
 
+# 8: a signal after one output is already in place (the stabilization CSV is written before the
+# plot and the mode file): the run ends by the signal and takes that output away again
+$EMA modes "$IN/frf.uff" -q --stab-csv "$OUT/s.csv" --stab "$OUT/s.svg" -o "$OUT/m.json" &
+pid=$!
+if wait_for "$OUT/s.csv" 120; then kill -TERM "$pid"; fi
+wait "$pid"
+rc=$?
+if [ "$rc" -eq 0 ]; then
+    check "modes, SIGTERM after the first output: finished first, every output whole" \
+        sh -c "[ -s '$OUT/s.csv' ] && [ -s '$OUT/s.svg' ] && [ -s '$OUT/m.json' ]"
+else
+    check "modes, SIGTERM after the first output: exit 143 and no output left" \
+        sh -c "[ $rc -eq 143 ] && [ -z \"\$(ls -A '$OUT')\" ]"
+fi
+rm -f "$OUT"/*
+
 # every input as it was
 check "no input changed (content and modification time)" [ "$before" = "$(fingerprint "$IN")" ]
 finish
