@@ -46,29 +46,6 @@ static void fmt_value(char *buf, size_t cap, double v, const char *fmt)
         buf[0] = '\0';
 }
 
-static ema_status write_csv(const char *path, const ema_mode_set *a, const ema_mode_set *b,
-                            const ema_mac_result *r, ema_error *err)
-{
-    ema_outfile of;
-    ema_status st = ema_outfile_open(&of, path, err);
-    if (st)
-        return st;
-    fprintf(of.fp, "f_a_hz\\f_b_hz");
-    for (size_t j = 0; j < r->n_b; j++)
-        fprintf(of.fp, ",%.6g", b->modes[j].frequency_hz);
-    fputc('\n', of.fp);
-    for (size_t i = 0; i < r->n_a; i++) {
-        fprintf(of.fp, "%.6g", a->modes[i].frequency_hz);
-        for (size_t j = 0; j < r->n_b; j++) {
-            char v[32];
-            fmt_value(v, sizeof v, r->mac[i + j * r->n_a], "%.6f");
-            fprintf(of.fp, ",%s", v);
-        }
-        fputc('\n', of.fp);
-    }
-    return ema_outfile_commit(&of, err);
-}
-
 static ema_status write_pairs_csv(const char *path, const ema_mac_result *r, ema_error *err)
 {
     ema_outfile of;
@@ -306,7 +283,7 @@ int cmd_mac(int argc, char **argv)
     for (int i = 0; i < 5; i++)
         if (outs[i])
             cli_register_output(outs[i]);
-    if (write_csv(out_csv, a, bb, r, &err) ||
+    if (ema_mac_write_csv(out_csv, a, bb, r, &err) ||
         (out_md && write_md(out_md, a, bb, r, !b, cfg.threshold, &err)) ||
         (out_pairs && write_pairs_csv(out_pairs, r, &err)) ||
         (out_comac && write_comac_csv(out_comac, r, &err)) ||

@@ -8,6 +8,7 @@
 #include <string.h>
 #include <strings.h>
 
+#include "ema/io.h"
 #include "ema/mac.h"
 #include "internal.h"
 
@@ -584,4 +585,29 @@ done:
     }
     *out = r;
     return EMA_OK;
+}
+
+ema_status ema_mac_write_csv(const char *path, const ema_mode_set *a, const ema_mode_set *b,
+                             const ema_mac_result *r, ema_error *err)
+{
+    ema_outfile of;
+    ema_status st = ema_outfile_open(&of, path, err);
+    if (st)
+        return st;
+    fprintf(of.fp, "f_a_hz\\f_b_hz");
+    for (size_t j = 0; j < r->n_b; j++)
+        fprintf(of.fp, ",%.6g", b->modes[j].frequency_hz);
+    fputc('\n', of.fp);
+    for (size_t i = 0; i < r->n_a; i++) {
+        fprintf(of.fp, "%.6g", a->modes[i].frequency_hz);
+        for (size_t j = 0; j < r->n_b; j++) {
+            double v = r->mac[i + j * r->n_a];
+            if (isfinite(v))
+                fprintf(of.fp, ",%.6f", v);
+            else
+                fprintf(of.fp, ",");
+        }
+        fputc('\n', of.fp);
+    }
+    return ema_outfile_commit(&of, err);
 }

@@ -106,32 +106,6 @@ static ema_status write_frf_report(const char *path, const ema_campaign *c,
     return st;
 }
 
-/* MAC matrix as CSV, the layout of `ema mac -o`. */
-static ema_status write_mac_csv(const char *path, const ema_mode_set *a, const ema_mode_set *b,
-                                const ema_mac_result *r, ema_error *err)
-{
-    ema_outfile of;
-    ema_status st = ema_outfile_open(&of, path, err);
-    if (st)
-        return st;
-    fprintf(of.fp, "f_a_hz\\f_b_hz");
-    for (size_t j = 0; j < r->n_b; j++)
-        fprintf(of.fp, ",%.6g", b->modes[j].frequency_hz);
-    fputc('\n', of.fp);
-    for (size_t i = 0; i < r->n_a; i++) {
-        fprintf(of.fp, "%.6g", a->modes[i].frequency_hz);
-        for (size_t j = 0; j < r->n_b; j++) {
-            double v = r->mac[i + j * r->n_a];
-            if (isfinite(v))
-                fprintf(of.fp, ",%.6f", v);
-            else
-                fprintf(of.fp, ",");
-        }
-        fputc('\n', of.fp);
-    }
-    return ema_outfile_commit(&of, err);
-}
-
 static ema_status write_pairs_csv(const char *path, const ema_mac_result *r, ema_error *err)
 {
     ema_outfile of;
@@ -431,7 +405,7 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     progress(cfg, "mac", 0.65);
     if (ema_mac_compute(ms, NULL, NULL, &mac, &e2) == EMA_OK) {
         ema_rp_join(path, sizeof path, dir, "mac.csv");
-        if ((st = write_mac_csv(path, ms, ms, mac, err)))
+        if ((st = ema_mac_write_csv(path, ms, ms, mac, err)))
             goto done;
         snprintf(note, sizeof note, "AutoMAC over %zu DOFs", mac->n_dof);
         ema_report_log_add(log, "mac", 1, note, "mac.csv", now_s() - t0);
@@ -484,7 +458,7 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
             if ((st = ema_modes_write(path, model_band, err)))
                 goto done;
             ema_rp_join(path, sizeof path, dir, "mac-model.csv");
-            if ((st = write_mac_csv(path, ms, model_band, xmac, err)))
+            if ((st = ema_mac_write_csv(path, ms, model_band, xmac, err)))
                 goto done;
             ema_rp_join(path, sizeof path, dir, "mac-model-pairs.csv");
             if ((st = write_pairs_csv(path, xmac, err)))

@@ -84,6 +84,15 @@ EMA_API ema_status ema_mac_compute(const ema_mode_set *a, const ema_mode_set *b,
 /* Release a result; NULL is a no-op. */
 EMA_API void ema_mac_result_free(ema_mac_result *r);
 
+/* Write the MAC matrix of a result as CSV through a temporary file (the layout of `ema mac -o`):
+ * a header "f_a_hz\f_b_hz" then the frequencies of B (Hz, %.6g), one row per mode of A starting
+ * with its frequency, values with 6 decimals, an empty field where the MAC is undefined.
+ * path: output file, "-" = stdout. a, b: the sets the result was computed from (for an AutoMAC
+ * b = a); r->n_a and r->n_b modes of them are used. Returns EMA_OK or EMA_EIO (detail names path). */
+EMA_API ema_status ema_mac_write_csv(const char *path, const ema_mode_set *a,
+                                     const ema_mode_set *b, const ema_mac_result *r,
+                                     ema_error *err);
+
 /* Doublets of a set: partner[k] receives the position of the mode that forms a doublet with mode
  * k, or -1. Two modes form a doublet when both have the same family (non-empty) and the same
  * n >= 1; modes whose family or n is unknown form a doublet when their frequencies differ by at
