@@ -8,42 +8,42 @@ ok() { n=$((n + 1)); if eval "$2"; then echo "ok $n - $1"; else echo "not ok $n 
 M="$EMA_TEST_DATA/tire/gl073a-measured-modes.csv"
 sum0=$(md5sum < "$M")
 
-"$EMA_BIN" tire fit --measured "$M" --history "$T/h.csv" -o "$T/p.json" > "$T/out.txt" 2> "$T/err.txt"
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" --history "$T/h.csv" -o "$T/p.json" > "$T/out.txt" 2> "$T/err.txt"
 rc=$?
 ok "fit on the measured table runs" '[ $rc -eq 0 ] && [ ! -s "$T/err.txt" ]'
 ok "writes ema-tire-1 with the measured modal damping" 'grep -q "\"format\": \"ema-tire-1\"" "$T/p.json" && grep -q "\"model\": \"modal\"" "$T/p.json"'
 ok "history: header and 301 generations" 'head -1 "$T/h.csv" | grep -q "^generation,best_objective,mean_objective$" && [ $(wc -l < "$T/h.csv") -eq 302 ]'
 ok "table lists all 18 modes and the 8 fitted" '[ $(grep -Ec "^[0-9]+ +(same|opposite)-direction" "$T/out.txt") -eq 18 ] && [ $(grep -Ec " yes$" "$T/out.txt") -eq 8 ]'
 ok "the input is not modified" '[ "$(md5sum < "$M")" = "$sum0" ]'
-"$EMA_BIN" tire fit --measured "$M" -q -o "$T/p2.json"
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" -q -o "$T/p2.json"
 ok "the same seed gives the same file" 'cmp -s "$T/p.json" "$T/p2.json"'
 
 # modes of the default model, classified from their shapes: the fit recovers the defaults
-"$EMA_BIN" tire predict --continuous --max-n 10 -q -o "$T/modes.json"
-"$EMA_BIN" tire fit --measured "$T/modes.json" --use 1-10 -q -o "$T/pm.json"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire predict --continuous --max-n 10 -q -o "$T/modes.json"
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$T/modes.json" --use 1-10 -q -o "$T/pm.json"; rc=$?
 tension=$(sed -n 's/.*"tension_n": *\([^,]*\),*/\1/p' "$T/pm.json")
 ok "mode file: recovers the default tension 164241 N" '[ $rc -eq 0 ] && awk -v t="$tension" "BEGIN { exit !(t > 164240 && t < 164242) }"'
 
-"$EMA_BIN" tire fit --measured "$M" -o - > "$T/stdout.json" 2> "$T/stderr.txt"
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" -o - > "$T/stdout.json" 2> "$T/stderr.txt"
 ok "-o - writes JSON on stdout, the table on stderr" 'head -1 "$T/stdout.json" | grep -q "^{" && grep -q "outside +-5 %" "$T/stderr.txt"'
 
-"$EMA_BIN" tire fit --help > "$T/help.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --help > "$T/help.txt"; rc=$?
 ok "--help exits 0 on stdout" '[ $rc -eq 0 ] && grep -q "Usage: ema tire fit" "$T/help.txt"'
-"$EMA_BIN" tire fit -o "$T/x.json" 2> "$T/e.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit -o "$T/x.json" 2> "$T/e.txt"; rc=$?
 ok "missing --measured: usage error" '[ $rc -eq 2 ] && grep -q "measured" "$T/e.txt"'
-"$EMA_BIN" tire fit --measured "$M" --use 6-3 -o "$T/x.json" 2> "$T/e.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" --use 6-3 -o "$T/x.json" 2> "$T/e.txt"; rc=$?
 ok "bad --use: usage error" '[ $rc -eq 2 ] && grep -q "use" "$T/e.txt"'
-"$EMA_BIN" tire fit --measured "$M" --method simplex -o "$T/x.json" 2> "$T/e.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" --method simplex -o "$T/x.json" 2> "$T/e.txt"; rc=$?
 ok "bad --method: usage error" '[ $rc -eq 2 ]'
 
 printf 'order,family,sections,frequency_hz,damping_pct\n1,same-direction,1,55.576,1.92\n2,same-direction,two,65.951,1.63\n' > "$T/bad.csv"
-"$EMA_BIN" tire fit --measured "$T/bad.csv" -o "$T/x.json" 2> "$T/e.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$T/bad.csv" -o "$T/x.json" 2> "$T/e.txt"; rc=$?
 ok "malformed line: exit 1 naming file and line" '[ $rc -eq 1 ] && grep -q "^ema tire fit: .*bad.csv: line 3: sections" "$T/e.txt" && [ ! -e "$T/x.json" ]'
-"$EMA_BIN" tire fit --measured "$M" --use 11-12 -o "$T/x.json" 2> "$T/e.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" --use 11-12 -o "$T/x.json" 2> "$T/e.txt"; rc=$?
 ok "no mode in the use range: exit 1" '[ $rc -eq 1 ] && grep -q "no measured mode" "$T/e.txt" && [ ! -e "$T/x.json" ]'
-"$EMA_BIN" tire fit --measured "$M" --use 1-10 --free EI,T,k1,k2,m_t,m_s -o "$T/x.json" 2> "$T/e.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" --use 1-10 --free EI,T,k1,k2,m_t,m_s -o "$T/x.json" 2> "$T/e.txt"; rc=$?
 ok "stiffnesses and masses together: singular, exit 1, no output" '[ $rc -eq 1 ] && grep -q "fix some parameters" "$T/e.txt" && [ ! -e "$T/x.json" ]'
-"$EMA_BIN" tire fit --measured "$T/none.csv" -o "$T/x.json" 2> "$T/e.txt"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$T/none.csv" -o "$T/x.json" 2> "$T/e.txt"; rc=$?
 ok "missing file: exit 1" '[ $rc -eq 1 ] && grep -q "none.csv" "$T/e.txt"'
 ls "$T" | grep -q "\.tmp\." && leftover=1 || leftover=0
 ok "no temporary files left" '[ $leftover -eq 0 ]'
