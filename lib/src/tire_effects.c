@@ -663,7 +663,8 @@ ema_status ema_tire_effect_assemble(const ema_tire_params *p, int N, double *K, 
 
 /* ---- mode sets ---- */
 
-static ema_status new_set(int N, int rim, size_t n_modes, ema_mode_set **out, ema_error *err)
+ema_status ema_tire_mode_set_new(int N, int rim, size_t n_modes, ema_mode_set **out,
+                                 ema_error *err)
 {
     size_t nd = 2 * (size_t)N + (rim ? 1 : 0);
     ema_mode_set *ms;
@@ -732,7 +733,7 @@ static ema_status fill_set(const ema_tire_params *p, int N, int rim, pmode *pm, 
 {
     qsort(pm, count, sizeof *pm, cmp_pmode);
     ema_mode_set *ms = NULL;
-    ema_status st = new_set(N, rim, count, &ms, err);
+    ema_status st = ema_tire_mode_set_new(N, rim, count, &ms, err);
     if (st)
         return st;
     for (size_t j = 0; j < count; j++) {

@@ -12,6 +12,7 @@
 #include "ema/tire_effects.h"
 #include "fftw_private.h"
 #include "internal.h"
+#include "tire_effects_private.h"
 
 static const char *const family_names[2] = {"same-direction", "opposite-direction"};
 
@@ -231,40 +232,6 @@ ema_status ema_tire_fd_assemble(const ema_tire_fd *fd, double *K, size_t ld, dou
 
 /* ---- mode sets ---- */
 
-static ema_status new_mode_set(int N, size_t n_modes, ema_mode_set **out, ema_error *err)
-{
-    ema_mode_set *ms;
-    ema_status st = ema_mode_set_alloc(&ms, n_modes, 2 * (size_t)N, err);
-    if (st)
-        return st;
-    ema_point *pts = ema_calloc(2 * (size_t)N, sizeof *pts);
-    if (!pts) {
-        ema_mode_set_free(ms);
-        return ema_fail(err, EMA_ENOMEM, "tire mode set: out of memory");
-    }
-    for (int i = 0; i < N; i++)
-        for (int s = 0; s < 2; s++) {
-            ema_point *q = &pts[i + s * N];
-            q->node = (s ? EMA_TIRE_SIDEWALL_NODE0 : EMA_TIRE_TREAD_NODE0) + i;
-            snprintf(q->label, sizeof q->label, "%c%d", s ? 'S' : 'T', i);
-            ema_strlcpy(q->part, s ? "sidewall" : "tread", sizeof q->part);
-            q->angle_deg = 360.0 * i / N;
-            q->direction = EMA_DIR_RADIAL;
-            ms->dof_node[i + s * N] = q->node;
-            ms->dof_dir[i + s * N] = EMA_DIR_RADIAL;
-        }
-    st = ema_mode_set_set_points(ms, pts, 2 * (size_t)N, err);
-    free(pts);
-    if (st) {
-        ema_mode_set_free(ms);
-        return st;
-    }
-    ema_strlcpy(ms->method, "tire-model", sizeof ms->method);
-    ema_strlcpy(ms->scaling, "mass-normalised", sizeof ms->scaling);
-    *out = ms;
-    return EMA_OK;
-}
-
 /* One analytic mode: harmonic n, member 0 = cos, 1 = sin. */
 typedef struct {
     double f_hz, ratio;
@@ -305,7 +272,7 @@ static ema_status analytic_modes(const ema_tire_params *p, int N, int max_n, int
     }
     qsort(hm, count, sizeof *hm, cmp_harm);
     ema_mode_set *ms;
-    ema_status st = new_mode_set(N, count, &ms, err);
+    ema_status st = ema_tire_mode_set_new(N, 0, count, &ms, err);
     if (st) {
         free(hm);
         return st;
@@ -468,7 +435,7 @@ ema_status ema_tire_fd_modes(const ema_tire_fd *fd, int max_wavenumber, ema_mode
         fam[j + 1] = fam[j];
         j++;
     }
-    if ((st = new_mode_set(N, kept, &ms, err)))
+    if ((st = ema_tire_mode_set_new(N, 0, kept, &ms, err)))
         goto done;
     size_t k = 0;
     for (size_t j = 0; j < n2; j++) {
