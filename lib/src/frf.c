@@ -203,11 +203,14 @@ ema_status ema_frf_estimator_push(ema_frf_estimator *e, const double *force,
         f0 = fabs(f0) / e->cfg.fs_hz;
         double worst = INFINITY;
         size_t kw = 0;
-        for (size_t k = 0; k < nl; k++)
-            if (cabs(e->F[k]) < worst)
+        double lo = e->cfg.check_lo_hz, hi = e->cfg.check_hi_hz > 0 ? e->cfg.check_hi_hz : INFINITY;
+        for (size_t k = 0; k < nl; k++) {
+            double f = (double)(e->k0 + k) * df;
+            if (f >= lo && f <= hi && cabs(e->F[k]) < worst)
                 worst = cabs(e->F[k]), kw = k;
+        }
         double drop_db = 20.0 * log10(f0 / fmax(worst, 1e-300));
-        if (f0 > 0 && drop_db > e->cfg.pulse_drop_db) {
+        if (f0 > 0 && isfinite(worst) && drop_db > e->cfg.pulse_drop_db) {
             ema_hit_reject(hit, EMA_HIT_PULSE_TOO_LONG,
                         "pulse too long for the band: force spectrum %.1f dB down at %.1f Hz "
                         "(limit %.0f dB)",
@@ -678,7 +681,9 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
         x.cfg.decay_limit = p->decay_limit;
         x.cfg.noise_frames = pre > 16 ? pre - 16 : 0;
         x.cfg.pulse_drop_db = p->pulse_drop_db;
-        /* the pulse check looks at the analysis band even with full_band */
+        /* the pulse check looks at the analysis band, also when every line is kept */
+        x.cfg.check_lo_hz = p->band_lo_hz;
+        x.cfg.check_hi_hz = hi;
         rep->fs_hz = fs;
         rep->block_s = (double)bl / fs;
         rep->df_hz = fs / (double)bl;

@@ -21,6 +21,7 @@ check "the FRF dataset is function type 4, the coherence type 6" sh -c "grep -Eq
 check "the CSV has its header and 4901 lines" sh -c "head -1 '$WORK/csv/FRF_1_1.csv' | grep -qx 'frequency_hz,real,imag,coherence' && [ \$(wc -l <'$WORK/csv/FRF_1_1.csv') -eq 4902 ]"
 check "the 900 Hz resonance is in the CSV with coherence above 0.99" awk -F, '$1 == 900 { found = 1; if ($4 < 0.99 || $3 < 400) exit 1 } END { exit !found }' "$WORK/csv/FRF_1_1.csv"
 check "binary output writes 58b" sh -c "$EMA frf '$camp' -o '$WORK/frf-b.uff' --binary -q && grep -aq '^    58b' '$WORK/frf-b.uff'"
+check "--full-band keeps every line to Nyquist and still checks the pulse in the band only" sh -c "$EMA frf '$camp' -o '$WORK/full.uff' --full-band --csv '$WORK/full' -q && [ \$(wc -l <'$WORK/full/FRF_1_1.csv') -eq 12802 ]"
 check "H2 and Hv run" sh -c "$EMA frf '$camp' -o '$WORK/h2.uff' --estimator H2 -q && $EMA frf '$camp' -o '$WORK/hv.uff' --estimator Hv -q"
 check "--help goes to stdout with exit 0" sh -c "$EMA frf --help | grep -q 'Usage: ema frf'"
 run_ema 2 frf "$camp"; check "a missing -o is a usage error" grep -q "missing -o" "$WORK/err"

@@ -28,6 +28,8 @@ typedef struct ema_frf_config {
                                 noise before the hit) counts as decayed. */
     size_t noise_frames;     /* frames at the block start that hold only noise; 0 = none */
     double pulse_drop_db;    /* see ema_processing; 0 disables the check */
+    double check_lo_hz;      /* the pulse check looks at lines from check_lo_hz to check_hi_hz; */
+    double check_hi_hz;      /* both 0 = every kept line */
 } ema_frf_config;
 
 /* Fill a config with no windows, no checks, all lines, diff_order NULL. */
