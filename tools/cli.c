@@ -1,5 +1,6 @@
 /* Shared helpers of the `ema` subcommands. */
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -112,6 +113,16 @@ void cli_progress_done(void)
 {
     fputs("\r\033[K", stderr);
     fflush(stderr);
+}
+
+int cli_parse_double(const char *s, double *out)
+{
+    char *end;
+    double v = strtod(s, &end);
+    if (end == s || *end || !isfinite(v))
+        return -1;
+    *out = v;
+    return 0;
 }
 
 int cli_parse_range(const char *s, double *lo, double *hi)

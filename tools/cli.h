@@ -42,6 +42,10 @@ int cli_progress_enabled(int quiet);
 void cli_progress(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 void cli_progress_done(void);
 
+/* Parse the whole of s as a finite double into out; returns 0 on success, -1 (out untouched)
+ * otherwise. */
+int cli_parse_double(const char *s, double *out);
+
 /* Parse "LO:HI" into two doubles; returns 0 on success. */
 int cli_parse_range(const char *s, double *lo, double *hi);
 

@@ -166,16 +166,6 @@ static void print_pairs(FILE *out, const ema_mac_result *r)
     }
 }
 
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    double v = strtod(s, &end);
-    if (end == s || *end || !isfinite(v))
-        return -1;
-    *out = v;
-    return 0;
-}
-
 int cmd_mac(int argc, char **argv)
 {
     enum { O_MD = 1000, O_PLOT, O_PAIRS, O_COMAC, O_PARTS, O_THR, O_MATCH, O_ATOL, O_NODBL,
@@ -208,7 +198,7 @@ int cmd_mac(int argc, char **argv)
         case O_COMAC: out_comac = optarg; break;
         case O_PARTS: cfg.parts = optarg; break;
         case O_THR:
-            if (parse_double(optarg, &cfg.threshold) || cfg.threshold < 0 || cfg.threshold > 1)
+            if (cli_parse_double(optarg, &cfg.threshold) || cfg.threshold < 0 || cfg.threshold > 1)
                 return cli_usage(CMD, "--threshold %s: expected a number in [0, 1]", optarg);
             break;
         case O_MATCH:
@@ -222,13 +212,13 @@ int cmd_mac(int argc, char **argv)
                 return cli_usage(CMD, "--match %s: expected auto, node or geometry", optarg);
             break;
         case O_ATOL:
-            if (parse_double(optarg, &cfg.angle_tol_deg) || cfg.angle_tol_deg <= 0 ||
+            if (cli_parse_double(optarg, &cfg.angle_tol_deg) || cfg.angle_tol_deg <= 0 ||
                 cfg.angle_tol_deg > 180)
                 return cli_usage(CMD, "--angle-tol %s: expected degrees in (0, 180]", optarg);
             break;
         case O_NODBL: cfg.doublets = 0; break;
         case O_DTOL:
-            if (parse_double(optarg, &cfg.doublet_rel_tol) || cfg.doublet_rel_tol < 0 ||
+            if (cli_parse_double(optarg, &cfg.doublet_rel_tol) || cfg.doublet_rel_tol < 0 ||
                 cfg.doublet_rel_tol >= 1)
                 return cli_usage(CMD, "--doublet-tol %s: expected a fraction in [0, 1)", optarg);
             break;

@@ -34,16 +34,6 @@ static int parse_int(const char *s, int *out)
     return 0;
 }
 
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    double v = strtod(s, &end);
-    if (end == s || *end || !isfinite(v))
-        return -1;
-    *out = v;
-    return 0;
-}
-
 /* --effect NAME: switch the extension on (its parameters from the file, else the defaults) */
 static int apply_effect(const char *cmd, const char *name, ema_tire_params *p)
 {
@@ -68,6 +58,14 @@ static int load_params(const char *cmd, const char *path, ema_tire_params *p)
     if (ema_tire_params_read(path, p, &err) != EMA_OK)
         return cli_fail(cmd, &err);
     return 0;
+}
+
+/* A model of these parameters failed: name them (the file, or the defaults). Returns
+ * EXIT_RUNTIME. */
+static int model_fail(const char *cmd, const char *params, const ema_error *err)
+{
+    cli_error(cmd, "%s: %s", params ? params : "default parameters", ema_error_detail(err));
+    return EXIT_RUNTIME;
 }
 
 /* ---- predict ---- */
@@ -139,11 +137,8 @@ static int cmd_predict(int argc, char **argv)
         return rc;
     ema_error err;
     ema_mode_set *ms;
-    if (ema_tire_modes(&p, N, solver, max_n, &ms, &err) != EMA_OK) {
-        cli_error(cmd, "%s: %s", params ? params : "default parameters",
-                  ema_error_detail(&err));
-        return EXIT_RUNTIME;
-    }
+    if (ema_tire_modes(&p, N, solver, max_n, &ms, &err) != EMA_OK)
+        return model_fail(cmd, params, &err);
     if (output) {
         cli_register_output(output);
         if (ema_modes_write(output, ms, &err) != EMA_OK) {
@@ -220,7 +215,7 @@ static int add_respond(const char *cmd, const char *s, double *deg, int *side, s
                 return cli_usage(cmd, "--respond '%s': expected DEG, DEG:tread or DEG:sidewall",
                                  s);
         }
-        if (parse_double(tok, &deg[*n]))
+        if (cli_parse_double(tok, &deg[*n]))
             return cli_usage(cmd, "--respond '%s': '%s' is not an angle in degrees", s, tok);
         side[(*n)++] = sw;
     }
@@ -273,7 +268,7 @@ static int cmd_frf_tire(int argc, char **argv)
                                  optarg);
             break;
         case 'f':
-            if (parse_double(optarg, &df) || !(df > 0))
+            if (cli_parse_double(optarg, &df) || !(df > 0))
                 return cli_usage(cmd, "--df '%s': expected a line spacing > 0, Hz", optarg);
             break;
         case 't':
@@ -316,19 +311,13 @@ static int cmd_frf_tire(int argc, char **argv)
     cfg.n_freq = (size_t)nf;
     ema_error err;
     ema_tire_fd *fd;
-    if (ema_tire_fd_alloc(&p, N, &fd, &err) != EMA_OK) {
-        cli_error(cmd, "%s: %s", params ? params : "default parameters",
-                  ema_error_detail(&err));
-        return EXIT_RUNTIME;
-    }
+    if (ema_tire_fd_alloc(&p, N, &fd, &err) != EMA_OK)
+        return model_fail(cmd, params, &err);
     ema_frf_set *set;
     ema_status st = ema_tire_frf(fd, &cfg, &set, &err);
     ema_tire_fd_free(fd);
-    if (st != EMA_OK) {
-        /* the model of these parameters failed: name them */
-        cli_error(cmd, "%s: %s", params ? params : "default parameters", ema_error_detail(&err));
-        return EXIT_RUNTIME;
-    }
+    if (st != EMA_OK)
+        return model_fail(cmd, params, &err);
     cli_register_output(output);
     st = ema_uff_write_frf_set(output, set, binary, &err);
     ema_frf_set_free(set);
