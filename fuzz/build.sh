@@ -14,10 +14,12 @@ cflags="-std=c11 -g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,addres
   -DEMA_VERSION_STRING=\"fuzz\" -I$root/lib/include -I$root/lib/src $(pkg-config --cflags $pkgs)"
 libs="$(pkg-config --libs $pkgs) -llapack -lm -lpthread"
 objs=()
+# an object is rebuilt when its source or any header is newer
+newest_h=$(ls -t "$root"/lib/include/ema.h "$root"/lib/include/ema/*.h "$root"/lib/src/*.h | head -n 1)
 for src in "$root"/lib/src/*.c; do
   name=$(basename "$src" .c)
   obj="$out/obj/$name.o"
-  if [ ! -e "$obj" ] || [ "$src" -nt "$obj" ] || [ "$root/lib/src/internal.h" -nt "$obj" ]; then
+  if [ ! -e "$obj" ] || [ "$src" -nt "$obj" ] || [ "$newest_h" -nt "$obj" ]; then
     $CC $cflags -c "$src" -o "$obj"
   fi
   objs+=("$obj")
