@@ -112,6 +112,7 @@ check "frf, SIGINT: no temporary file" no_leftovers "$OUT"
 
 # 8: a signal after one output is already in place (the stabilization CSV is written before the
 # plot and the mode file): the run ends by the signal and takes that output away again
+rm -rf "${OUT:?}"/*
 $EMA modes "$IN/frf.uff" -q --stab-csv "$OUT/s.csv" --stab "$OUT/s.svg" -o "$OUT/m.json" &
 pid=$!
 if wait_for "$OUT/s.csv" 120; then kill -TERM "$pid"; fi
