@@ -96,7 +96,7 @@ check "modes, SIGTERM while computing: no output, no temporary file" \
     sh -c "[ -z \"\$(ls -A '$OUT')\" ]"
 $EMA frf "$IN/sim/campaign.json" -q -j 1 -o "$OUT/f.uff" &
 pid=$!
-sleep 0.1
+sleep 0.03
 kill -INT "$pid"
 wait "$pid"
 rc=$?
