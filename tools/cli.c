@@ -1,12 +1,14 @@
 /* Shared helpers of the `ema` subcommands. */
 #include <errno.h>
 #include <math.h>
+#include <fcntl.h>
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include "cli.h"
@@ -45,12 +47,61 @@ static char out_names[MAX_OUTPUTS][4096];
 static struct stat out_before[MAX_OUTPUTS]; /* the final path when registered */
 static int out_existed[MAX_OUTPUTS];
 static volatile sig_atomic_t n_tmp_names;
+/* A folder whose "*.tmp.<pid>" files are all this run's (outputs named by the library, such as
+ * the report's plots): opened once, listed with getdents64 in the handler. */
+static int tmp_dir_fd = -1;
+static char tmp_suffix[32];
+static size_t tmp_suffix_len;
+
+static size_t name_len(const char *s)
+{
+    size_t n = 0;
+    while (s[n])
+        n++;
+    return n;
+}
+
+/* Remove every "*.tmp.<pid>" in the registered folder (async-signal-safe calls only). */
+static void remove_dir_temporaries(void)
+{
+    if (tmp_dir_fd < 0)
+        return;
+    static char buf[8192];
+    for (int round = 0; round < 8; round++) { /* removing shifts the listing: list again */
+        int removed = 0;
+        if (lseek(tmp_dir_fd, 0, SEEK_SET) != 0)
+            return;
+        for (;;) {
+            long got = syscall(SYS_getdents64, tmp_dir_fd, buf, sizeof buf);
+            if (got <= 0)
+                break;
+            for (long off = 0; off < got;) {
+                struct dirent64_raw {
+                    unsigned long long ino;
+                    long long off;
+                    unsigned short reclen;
+                    unsigned char type;
+                    char name[];
+                } *d = (struct dirent64_raw *)(buf + off);
+                size_t n = name_len(d->name);
+                if (n > tmp_suffix_len &&
+                    memcmp(d->name + n - tmp_suffix_len, tmp_suffix, tmp_suffix_len) == 0 &&
+                    unlinkat(tmp_dir_fd, d->name, 0) == 0)
+                    removed++;
+                off += d->reclen;
+            }
+        }
+        if (!removed)
+            return;
+    }
+}
 
 /* Remove the temporary files, and the outputs this run already put in place: a regular file at a
  * registered path that was not there, or was another file, when the path was registered. Only
  * async-signal-safe calls (stat, unlink). */
 static void remove_outputs(void)
 {
+    remove_dir_temporaries();
     for (int i = 0; i < n_tmp_names; i++) {
         unlink(tmp_names[i]);
         struct stat now;
@@ -74,19 +125,38 @@ void cli_discard_outputs(void)
     n_tmp_names = 0;
 }
 
+static void install_handlers(void)
+{
+    static int installed;
+    if (installed)
+        return;
+    installed = 1;
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+}
+
+void cli_register_temp_dir(const char *dir)
+{
+    if (!dir || tmp_dir_fd >= 0)
+        return;
+    tmp_dir_fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (tmp_dir_fd < 0)
+        return;
+    snprintf(tmp_suffix, sizeof tmp_suffix, ".tmp.%ld", (long)getpid());
+    tmp_suffix_len = strlen(tmp_suffix);
+    install_handlers();
+}
+
 void cli_register_output(const char *path)
 {
     if (!path || strcmp(path, "-") == 0 || n_tmp_names >= MAX_OUTPUTS)
         return;
-    if (n_tmp_names == 0) {
-        struct sigaction sa;
-        memset(&sa, 0, sizeof sa);
-        sa.sa_handler = on_signal;
-        sigemptyset(&sa.sa_mask);
-        sigaction(SIGINT, &sa, NULL);
-        sigaction(SIGTERM, &sa, NULL);
-        sigaction(SIGHUP, &sa, NULL);
-    }
+    install_handlers();
     int i = n_tmp_names;
     ema_outfile_tmp_name(tmp_names[i], sizeof tmp_names[0], path, (long)getpid());
     snprintf(out_names[i], sizeof out_names[0], "%s", path);

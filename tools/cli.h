@@ -35,6 +35,11 @@ void cli_register_output(const char *path);
  * place, so that a failed run leaves no partial set of outputs (called by the dispatcher). */
 void cli_discard_outputs(void);
 
+/* Also remove, on SIGINT/SIGTERM/SIGHUP or cli_discard_outputs, every "<name>.tmp.<pid>" of this
+ * run in folder dir (outputs whose names only the library knows, such as the report's plots).
+ * One folder per run; dir must exist. */
+void cli_register_temp_dir(const char *dir);
+
 /* True when progress lines should be printed (stderr is a terminal and not quiet). */
 int cli_progress_enabled(int quiet);
 

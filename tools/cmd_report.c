@@ -199,6 +199,8 @@ int cmd_report(int argc, char **argv)
         cli_error(CMD, "%s: not a folder", cfg.out_dir);
         return EXIT_RUNTIME;
     }
+    /* the plots are named by the library: their temporary files go on a signal too */
+    cli_register_temp_dir(cfg.out_dir);
     char path[4200];
     for (size_t i = 0; i < sizeof STAGE_FILES / sizeof STAGE_FILES[0]; i++) {
         snprintf(path, sizeof path, "%s/%s", cfg.out_dir, STAGE_FILES[i]);

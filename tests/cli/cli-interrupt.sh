@@ -127,6 +127,30 @@ else
 fi
 rm -f "$OUT"/*
 
+# 9: ema report interrupted while it draws its plots (files named by the library, not by the
+# tool): no temporary file is left, and no index.html. Not under a wrapper: the report alone
+# takes minutes under valgrind, and the signal path is the same as in the cases above.
+if [ -z "${EMA_WRAPPER:-}" ]; then
+mkdir -p "$OUT/rep"
+$EMA report "$IN/sim/campaign.json" -q -o "$OUT/rep" 2> "$WORK/bg-err" &
+pid=$!
+if wait_for "$OUT/rep/*.s[vp][gn]*.tmp.*" 240; then
+    kill -INT "$pid"
+    seen=1
+else
+    seen=0
+fi
+wait "$pid"
+rc=$?
+if [ "$seen" -eq 1 ]; then
+    check "report, SIGINT while a plot is drawn: exit 130, no temporary file, no index.html" \
+        sh -c "[ $rc -eq 130 ] && [ -z \"\$(find '$OUT/rep' -name '*.tmp.*')\" ] && [ ! -e '$OUT/rep/index.html' ]"
+else
+    check "report, SIGINT while a plot is drawn: a plot's temporary file was seen" [ "$seen" -eq 1 ]
+fi
+rm -rf "${OUT:?}"/*
+fi
+
 # every input as it was
 check "no input changed (content and modification time)" [ "$before" = "$(fingerprint "$IN")" ]
 finish
