@@ -46,23 +46,6 @@ static void fmt_value(char *buf, size_t cap, double v, const char *fmt)
         buf[0] = '\0';
 }
 
-static ema_status write_pairs_csv(const char *path, const ema_mac_result *r, ema_error *err)
-{
-    ema_outfile of;
-    ema_status st = ema_outfile_open(&of, path, err);
-    if (st)
-        return st;
-    fprintf(of.fp, "index_a,f_a_hz,index_b,f_b_hz,df_pct,mac,below_threshold,doublet\n");
-    for (size_t p = 0; p < r->n_pairs; p++) {
-        const ema_mac_pair *q = &r->pairs[p];
-        char v[32];
-        fmt_value(v, sizeof v, q->mac, "%.6f");
-        fprintf(of.fp, "%d,%.6g,%d,%.6g,%.4f,%s,%d,%d\n", q->index_a, q->f_a_hz, q->index_b,
-                q->f_b_hz, q->df_pct, v, q->below, q->doublet);
-    }
-    return ema_outfile_commit(&of, err);
-}
-
 static ema_status write_comac_csv(const char *path, const ema_mac_result *r, ema_error *err)
 {
     ema_outfile of;
@@ -275,7 +258,7 @@ int cmd_mac(int argc, char **argv)
             cli_register_output(outs[i]);
     if (ema_mac_write_csv(out_csv, a, bb, r, &err) ||
         (out_md && write_md(out_md, a, bb, r, !b, cfg.threshold, &err)) ||
-        (out_pairs && write_pairs_csv(out_pairs, r, &err)) ||
+        (out_pairs && ema_mac_write_pairs_csv(out_pairs, r, &err)) ||
         (out_comac && write_comac_csv(out_comac, r, &err)) ||
         (out_plot && write_plot(out_plot, a, bb, r, !b, &err))) {
         cli_fail(CMD, &err);

@@ -611,3 +611,21 @@ ema_status ema_mac_write_csv(const char *path, const ema_mode_set *a, const ema_
     }
     return ema_outfile_commit(&of, err);
 }
+
+ema_status ema_mac_write_pairs_csv(const char *path, const ema_mac_result *r, ema_error *err)
+{
+    ema_outfile of;
+    ema_status st = ema_outfile_open(&of, path, err);
+    if (st)
+        return st;
+    fprintf(of.fp, "index_a,f_a_hz,index_b,f_b_hz,df_pct,mac,below_threshold,doublet\n");
+    for (size_t p = 0; p < r->n_pairs; p++) {
+        const ema_mac_pair *q = &r->pairs[p];
+        char v[32] = "";
+        if (isfinite(q->mac))
+            snprintf(v, sizeof v, "%.6f", q->mac);
+        fprintf(of.fp, "%d,%.6g,%d,%.6g,%.4f,%s,%d,%d\n", q->index_a, q->f_a_hz, q->index_b,
+                q->f_b_hz, q->df_pct, v, q->below, q->doublet);
+    }
+    return ema_outfile_commit(&of, err);
+}

@@ -106,21 +106,6 @@ static ema_status write_frf_report(const char *path, const ema_campaign *c,
     return st;
 }
 
-static ema_status write_pairs_csv(const char *path, const ema_mac_result *r, ema_error *err)
-{
-    ema_outfile of;
-    ema_status st = ema_outfile_open(&of, path, err);
-    if (st)
-        return st;
-    fprintf(of.fp, "index_a,f_a_hz,index_b,f_b_hz,df_pct,mac,below_threshold,doublet\n");
-    for (size_t p = 0; p < r->n_pairs; p++) {
-        const ema_mac_pair *q = &r->pairs[p];
-        fprintf(of.fp, "%d,%.6g,%d,%.6g,%.4f,%.6f,%d,%d\n", q->index_a, q->f_a_hz, q->index_b,
-                q->f_b_hz, q->df_pct, isfinite(q->mac) ? q->mac : 0.0, q->below, q->doublet);
-    }
-    return ema_outfile_commit(&of, err);
-}
-
 /* Poles of every order with the configured estimator; the order is lowered while the band has
  * too few lines for it. */
 static ema_status run_poles(const ema_frf_set *set, const ema_report_config *cfg,
@@ -461,7 +446,7 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
             if ((st = ema_mac_write_csv(path, ms, model_band, xmac, err)))
                 goto done;
             ema_rp_join(path, sizeof path, dir, "mac-model-pairs.csv");
-            if ((st = write_pairs_csv(path, xmac, err)))
+            if ((st = ema_mac_write_pairs_csv(path, xmac, err)))
                 goto done;
             snprintf(note, sizeof note, "fitted model, 360 segments, %zu modes in the band; "
                      "%zu DOFs matched by %s", model_band->n_modes, xmac->n_dof,

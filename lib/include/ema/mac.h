@@ -93,6 +93,12 @@ EMA_API ema_status ema_mac_write_csv(const char *path, const ema_mode_set *a,
                                      const ema_mode_set *b, const ema_mac_result *r,
                                      ema_error *err);
 
+/* Write the pair table of r as CSV: index_a,f_a_hz,index_b,f_b_hz,df_pct,mac,below_threshold,
+ * doublet, one line per pair; an empty mac field where the MAC is undefined. path: output file,
+ * "-" = stdout; written atomically. Returns EMA_OK or EMA_EIO (detail names path). */
+EMA_API ema_status ema_mac_write_pairs_csv(const char *path, const ema_mac_result *r,
+                                           ema_error *err);
+
 /* Doublets of a set: partner[k] receives the position of the mode that forms a doublet with mode
  * k, or -1. Two modes form a doublet when both have the same family (non-empty) and the same
  * n >= 1; modes whose family or n is unknown form a doublet when their frequencies differ by at
