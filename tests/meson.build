@@ -18,6 +18,7 @@ unit_tests = {
   'modes': [['unit'], 60],
   'lsce': [['unit'], 300],
   'plscf': [['unit'], 300],
+  'wavenumber': [['unit'], 120],
   'lsce_real': [['real-data'], 300],
   'synth': [['unit'], 120],
   'mac': [['unit'], 60],

@@ -13,6 +13,7 @@
 #include "ema/frf.h"
 #include "ema/uff.h"
 #include "ema/modal.h"
+#include "ema/wavenumber.h"
 #include "ema/mac.h"
 #include "ema/plot.h"
 #include "ema/tire.h"
