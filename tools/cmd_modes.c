@@ -11,6 +11,7 @@
 #include "ema/campaign.h"
 #include "ema/plot.h"
 #include "ema/uff.h"
+#include "ema/wavenumber.h"
 
 #define CMD "modes"
 #define MAX_SELECT 256
@@ -21,7 +22,7 @@ static void usage(FILE *out)
             "Usage: ema modes FRF.uff -o MODES.json [OPTIONS]\n"
             "Identify natural frequencies, damping ratios and mode shapes from FRFs.\n\n"
             "  -o, --output FILE     ema-modes-1 JSON output (\"-\" = stdout), required\n"
-            "      --method NAME     lsce (default) or plscf\n"
+            "      --method NAME     lsce (default) or plscf (default with --wavenumber)\n"
             "      --band LO:HI      analysis band, Hz (default: the whole FRF axis)\n"
             "      --order-max P     highest model order (default 60; plscf: the denominator\n"
             "                        degree, m P poles; default ceil(120/m) in 12..60)\n"
@@ -39,6 +40,10 @@ static void usage(FILE *out)
             "      --weight W        plscf: unit (default) or coherence (1/variance)\n"
             "      --clear-diagram   plscf: basis exp(-i w dt) with A_p = I: computational poles\n"
             "                        unstable (a clear diagram), poles less accurate\n"
+            "      --wavenumber      split FRFs over a ring of uniformly spaced points (angles\n"
+            "                        from --campaign) into circumferential harmonics cos/sin(n\n"
+            "                        theta) and identify each apart (axisymmetric structures:\n"
+            "                        separates close modes of different wavenumber)\n"
             "  -q, --quiet           no progress\n"
             "  -h, --help            this text\n");
 }
@@ -129,13 +134,14 @@ int cmd_modes(int argc, char **argv)
         {"uff55", required_argument, NULL, 'U'},  {"campaign", required_argument, NULL, 'c'},
         {"no-residuals", no_argument, NULL, 'R'}, {"quiet", no_argument, NULL, 'q'},
         {"dimension", required_argument, NULL, 'D'}, {"weight", required_argument, NULL, 'W'},
-        {"clear-diagram", no_argument, NULL, 'K'},
+        {"clear-diagram", no_argument, NULL, 'K'}, {"wavenumber", no_argument, NULL, 'w'},
         {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
     const char *out = NULL, *stab = NULL, *stab_csv = NULL, *uff55 = NULL, *campaign = NULL;
     const char *method = "lsce";
     ema_modal_config cfg = ema_modal_config_default();
     double sel[MAX_SELECT];
-    int n_sel = 0, quiet = 0, residuals = 1, order_max_given = 0;
+    int n_sel = 0, quiet = 0, residuals = 1, order_max_given = 0, wavenumber = 0;
+    int method_given = 0;
     char *end;
     int c;
     optind = 1;
@@ -146,6 +152,7 @@ int cmd_modes(int argc, char **argv)
             if (strcmp(optarg, "lsce") && strcmp(optarg, "plscf"))
                 return cli_usage(CMD, "--method %s: expected lsce or plscf", optarg);
             method = optarg;
+            method_given = 1;
             break;
         case 'b':
             if (cli_parse_range(optarg, &cfg.band_hz[0], &cfg.band_hz[1]) ||
@@ -189,6 +196,7 @@ int cmd_modes(int argc, char **argv)
                                  optarg);
             break;
         case 'K': cfg.plscf_clear_diagram = 1; break;
+        case 'w': wavenumber = 1; break;
         case 'W':
             if (!strcmp(optarg, "unit"))
                 cfg.plscf_weighting = EMA_PLSCF_WEIGHT_UNIT;
@@ -206,8 +214,12 @@ int cmd_modes(int argc, char **argv)
         return cli_usage(CMD, "expected one FRF file (UFF)");
     if (!out)
         return cli_usage(CMD, "-o MODES.json is required");
+    if (wavenumber && !method_given)
+        method = "plscf";
     int plscf = strcmp(method, "plscf") == 0;
-    if (cfg.order_min > cfg.order_max && (order_max_given || !plscf))
+    if (wavenumber && n_sel > 0)
+        return cli_usage(CMD, "--select and --wavenumber: choose one");
+    if (cfg.order_min > cfg.order_max && (order_max_given || !plscf || wavenumber))
         return cli_usage(CMD, "--order-min %d is above --order-max %d", cfg.order_min,
                          cfg.order_max);
     if (stab) {
@@ -235,6 +247,20 @@ int cmd_modes(int argc, char **argv)
     int progress = cli_progress_enabled(quiet);
     if (progress)
         cli_progress(CMD, "%s: poles of orders %d..%d", in, cfg.order_min, cfg.order_max);
+    if (wavenumber) {
+        ema_wavenumber_config wc = ema_wavenumber_config_default();
+        wc.plscf = plscf;
+        wc.residuals = residuals;
+        if (ema_wavenumber_modes(set, &cfg, NULL, &wc, &ms, &d, &fit, &err)) {
+            if (progress)
+                cli_progress_done();
+            prefix(&err, in);
+            goto fail;
+        }
+        if (progress)
+            cli_progress_done();
+        goto write;
+    }
     if (plscf && !order_max_given) {
         cfg.order_max = ema_plscf_default_order_max(set, &cfg);
         if (cfg.order_max < cfg.order_min)
@@ -266,6 +292,7 @@ int cmd_modes(int argc, char **argv)
         prefix(&err, in);
         goto fail;
     }
+write:
     if (stab_csv) {
         cli_register_output(stab_csv);
         if (ema_stab_write_csv(d, stab_csv, &err))

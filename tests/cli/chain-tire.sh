@@ -150,5 +150,50 @@ compare_plscf() {
 }
 check "full campaign: pLSCF separates close opposite-direction modes" compare_plscf
 sed 's/^/# /' "$tmp/out.$n"
+# Per circumferential wavenumber (ema modes --wavenumber: the 34 hammer points split into
+# cos/sin(n theta), pLSCF on each harmonic). The 34 points sample wavenumbers up to 17; a model
+# mode of wavenumber n > 17 folds onto |n mod 34| folded into 0..17, the wavenumber the tool
+# reports. Every identified mode lies within 0.3 % of a model mode of its folded wavenumber; every
+# model mode of opposite-direction n = 0..11 and same-direction n = 0..14 and 17 (all of them in
+# the band but same-direction n = 15 and 16, each 0.4-0.7 % from a folded n = 19, 18 that has the
+# same pattern on the 34 points) is found within 0.1 % in frequency and 5 % in damping, with its n.
+check "full campaign: modes per wavenumber" "$ema" modes "$tmp/full/frf.uff" --wavenumber \
+    --campaign "$tmp/full/campaign.json" -o "$tmp/full/modes-wn.json" -q
+compare_wn() {
+    python3 - "$tmp/full/truth.json" "$tmp/full/modes-wn.json" <<'PY'
+import json, sys
+truth = json.load(open(sys.argv[1]))["modes"]
+found = json.load(open(sys.argv[2]))["modes"]
+def fold(n):
+    n %= 34
+    return min(n, 34 - n)
+bad = 0
+for m in found:
+    cand = [t for t in truth if fold(t["n"]) == m.get("n", -1)]
+    if not cand:
+        print("identified %.3f Hz has no wavenumber" % m["frequency_hz"]); bad = 1; continue
+    b = min(cand, key=lambda t: abs(t["frequency_hz"] - m["frequency_hz"]))
+    ef = 100 * (m["frequency_hz"] / b["frequency_hz"] - 1)
+    print("found %.3f Hz %.4f n = %d  model %s n = %d %.3f Hz %.4f  (%+.3f %%)" % (
+        m["frequency_hz"], m["damping_ratio"], m["n"], b["family"], b["n"], b["frequency_hz"],
+        b["damping_ratio"], ef))
+    if abs(ef) > 0.3:
+        bad = 1
+need = [("same-direction", n) for n in list(range(15)) + [17]] + \
+       [("opposite-direction", n) for n in range(12)]
+for fam, n in need:
+    t = next(t for t in truth if t["family"] == fam and t["n"] == n)
+    hit = [m for m in found if m.get("n") == n and
+           abs(m["frequency_hz"] / t["frequency_hz"] - 1) < 1e-3 and
+           abs(m["damping_ratio"] / t["damping_ratio"] - 1) < 0.05]
+    if not hit:
+        print("model mode %s n = %d %.3f Hz not found within 0.1 %%" % (fam, n, t["frequency_hz"]))
+        bad = 1
+print("%d modes identified; %d required model modes" % (len(found), len(need)))
+sys.exit(bad)
+PY
+}
+check "full campaign: every mode of wavenumber <= 17 within 0.1 % but two folded ones" compare_wn
+sed 's/^/# /' "$tmp/out.$n"
 echo "1..$n"
 exit 0

@@ -103,6 +103,7 @@ ok "--stab x.pdf exits 2" 'usage "$T/frf.uff" -o "$T/x.json" --stab "$T/x.pdf"'
 ok "--select abc exits 2" 'usage "$T/frf.uff" -o "$T/x.json" --select abc'
 ok "missing -o exits 2" 'usage "$T/frf.uff"'
 ok "unknown option exits 2" 'usage "$T/frf.uff" -o "$T/x.json" --frobnicate'
+ok "--wavenumber with --select exits 2" 'usage "$T/frf.uff" -o "$T/x.json" --wavenumber --select 55'
 "$ema" modes --help >"$T/help.txt" 2>"$T/err.txt"
 rc=$?
 ok "--help to stdout, exit 0" '[ $rc -eq 0 ] && grep -q "Usage: ema modes" "$T/help.txt"'
@@ -119,6 +120,7 @@ echo "this is not a universal file" >"$T/bad.uff"
 ok "garbage FRF file" 'runtime "$T/bad.uff" "$T/bad.uff" -o "$T/x.json"'
 ok "band without lines" 'runtime "$T/frf.uff" "$T/frf.uff" -o "$T/x.json" --band 500:600'
 ok "--select far from every pole" 'runtime "$T/frf.uff" "$T/frf.uff" -o "$T/x.json" --order-max 20 --select 400'
+ok "--wavenumber without point angles" 'runtime "$T/frf.uff" "$T/frf.uff" -o "$T/x.json" --wavenumber && [ "$(wc -l <"$T/err.txt")" -eq 1 ] && grep -q "wavenumber split" "$T/err.txt"'
 ok "input left unmodified" 'cmp -s "$T/bad.uff" <(echo "this is not a universal file")'
 "$ema" synth "$T/none.json" "$T/frf.uff" >/dev/null 2>"$T/err.txt"
 rc=$?
