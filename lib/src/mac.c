@@ -147,6 +147,8 @@ void ema_mac_doublets(const ema_mode_set *s, double rel_tol, int *partner)
                 const ema_mode *b = &s->modes[j];
                 if (partner[j] >= 0 || (b->family[0] && b->n >= 0))
                     continue;
+                if (a->n >= 0 && b->n >= 0 && a->n != b->n)
+                    continue; /* known wavenumbers that differ are never one doublet */
                 double d = fabs(a->frequency_hz - b->frequency_hz) /
                            (0.5 * (a->frequency_hz + b->frequency_hz));
                 if (d <= rel_tol && d < best) {

@@ -1,17 +1,14 @@
 #!/bin/bash
 # MAC between the tire model and the modes identified from its virtual hammer test
-# (sample-data/gl073a-virtual: ema frf -> ema modes with default settings), and the paper's
-# observation on which DOFs separate the two mode families. Prints TAP.
+# (sample-data/gl073a-virtual: ema frf -> ema modes --wavenumber, pLSCF per circumferential
+# harmonic), and the paper's observation on which DOFs separate the two mode families. Prints TAP.
 #
-# 1. Pairs: for each of the 18 families the paper measured (same-direction n = 1..8,
-#    opposite-direction n = 1..10) the model's mode (ema tire predict, the simulated model:
-#    N = 102) is resolved when an identified mode lies within 0.1 % of its frequency; it is found
-#    when the pairing of `ema mac` (Hungarian, doublet subspaces) pairs that identified mode with
-#    the model's doublet, with MAC > 0.9. The families the modal stage currently identifies
-#    cleanly (same n = 1..6, opposite n = 8..10) must be found; the others are TODO lines that
-#    say why (see docs/modal.md: opposite n = 0..4 lie within 4 Hz at 2-2.5 % damping, the
-#    identified shapes of same n = 7, 8 and opposite n = 5..7 mix in the unresolved
-#    same-direction n >= 11 cluster at 168-175 Hz).
+# 1. Pairs: each of the 18 families the paper measured (same-direction n = 1..8,
+#    opposite-direction n = 1..10) must be found: an identified mode within 0.1 % of the model's
+#    frequency (ema tire predict, the simulated model: N = 102) that the pairing of `ema mac`
+#    (Hungarian, doublet subspaces) pairs with the model's doublet, with MAC > 0.9. Opposite
+#    n = 0..4 lie within 4 Hz (0.1-1 % apart) at 2-2.5 % damping: only the wavenumber split
+#    separates them (docs/modal.md).
 # 2. The paper's observation on the model's own shapes (tread and sidewall at all 102 segments):
 #    with tread (and rim) DOFs only, same- and opposite-direction n share the pattern cos(n theta)
 #    and MAC = 1; with the sidewall DOFs too, MAC = (1 + r1 r2)^2 / ((1 + r1^2)(1 + r2^2)) with
@@ -20,30 +17,29 @@
 # 3. The same on identified shapes (34 tread points, one sidewall point D, the rim R, which
 #    has no model DOF): against the model's opposite-direction mode, the identified
 #    same-direction n = 1..6 give MAC above 0.9 with tread and rim DOFs only, and with all DOFs
-#    (17 + r1 r2)^2 / ((17 + r1^2)(17 + r2^2)) within 0.1 (the identified shapes' own sidewall
-#    ratios are that far from the model's): 0.38-0.55, so one sidewall DOF among 35 lowers the
-#    off-diagonal MAC but cannot bring it below 0.2, which takes about as many sidewall points
-#    as tread points.
+#    (17 + r1 r2)^2 / ((17 + r1^2)(17 + r2^2)) within 0.01 (the identified shapes carry the
+#    model's sidewall ratios): 0.38-0.55, so one sidewall DOF among 35 lowers the off-diagonal
+#    MAC but cannot bring it below 0.2, which takes about as many sidewall points as tread
+#    points.
 set -u
 . "$(dirname "$0")/tap.sh"
 S=${EMA_SOURCE_ROOT:?EMA_SOURCE_ROOT must point to the source tree}/sample-data/gl073a-virtual
 W=$WORK
 
-# tap_from FILE: turn the checker's lines "ok|fail|todo NAME[|DETAIL]" into TAP
+# tap_from FILE: turn the checker's lines "ok|fail NAME[|DETAIL]" into TAP
 tap_from() {
     local kind name detail
     while IFS='|' read -r kind name detail; do
         case $kind in
         ok) ok "$name" ;;
         fail) not_ok "$name" "$detail" ;;
-        todo) n_test=$((n_test + 1)); echo "not ok $n_test - $name # TODO $detail" ;;
         *) echo "# $name${detail:+ $detail}" ;;
         esac
     done <"$1"
 }
 
 check "FRFs of the virtual GL073A test" run_ema 0 frf "$S/campaign.json" -o "$W/frf.uff" -q
-check "modes with default settings" run_ema 0 modes "$W/frf.uff" --campaign "$S/campaign.json" \
+check "modes per wavenumber (pLSCF)" run_ema 0 modes "$W/frf.uff" --campaign "$S/campaign.json" --wavenumber \
     -o "$W/id.json" -q
 check "model modes (N = 102, n <= 12)" run_ema 0 tire predict --params "$S/params.json" \
     --n-segments 102 --max-n 12 -o "$W/model.json" -q
@@ -72,7 +68,6 @@ def cos_member(fam, n):  # position in model.json of the cos(n theta) member (li
 
 # 1. the 18 measured families
 pairs = {int(r["index_a"]): r for r in csv.DictReader(open(w + "/pairs.csv"))}
-must = {("same-direction", n) for n in range(1, 7)} | {("opposite-direction", n) for n in (8, 9, 10)}
 found = []
 for fam, ns in (("same-direction", range(1, 9)), ("opposite-direction", range(1, 11))):
     for n in ns:
@@ -99,10 +94,8 @@ for fam, ns in (("same-direction", range(1, 9)), ("opposite-direction", range(1,
         if not why:
             found.append("%s %d" % (fam[:3], n))
             print("ok|%s paired, MAC %.3f > 0.9" % (name, mac))
-        elif (fam, n) in must:
-            print("fail|%s paired with MAC > 0.9|%s" % (name, why))
         else:
-            print("todo|%s paired with MAC > 0.9|%s" % (name, why))
+            print("fail|%s paired with MAC > 0.9|%s" % (name, why))
 print("#|%d of the 18 measured families found: %s" % (len(found), ", ".join(found)))
 
 # closed form: sidewall/tread ratio V/W of both roots of the FD model's harmonic n
@@ -151,10 +144,10 @@ for n in range(1, 7):
     r1, r2 = ratios(n)
     ref = (17 + r1 * r2) ** 2 / ((17 + r1 * r1) * (17 + r2 * r2))
     tag = "identified same n = %d vs model opposite n = %d" % (n, n)
-    if abs(xa[i][jo] - ref) <= 0.1:
+    if abs(xa[i][jo] - ref) <= 0.01:
         print("ok|%s: all DOFs MAC %.3f (closed form, 34 tread + 1 sidewall DOF: %.3f)" % (tag, xa[i][jo], ref))
     else:
-        print("fail|%s: all DOFs MAC = closed form %.3f within 0.1|got %.3f" % (tag, ref, xa[i][jo]))
+        print("fail|%s: all DOFs MAC = closed form %.3f within 0.01|got %.3f" % (tag, ref, xa[i][jo]))
     if xt[i][jo] > 0.9:
         print("ok|%s: tread and rim DOFs MAC %.3f > 0.9" % (tag, xt[i][jo]))
     else:

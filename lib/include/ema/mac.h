@@ -102,7 +102,8 @@ EMA_API ema_status ema_mac_write_pairs_csv(const char *path, const ema_mac_resul
 /* Doublets of a set: partner[k] receives the position of the mode that forms a doublet with mode
  * k, or -1. Two modes form a doublet when both have the same family (non-empty) and the same
  * n >= 1; modes whose family or n is unknown form a doublet when their frequencies differ by at
- * most rel_tol times their mean (closest pairs first). partner: n_modes entries. */
+ * most rel_tol times their mean (closest pairs first) and they do not both carry an n (from a
+ * wavenumber split, ema/wavenumber.h) that differs. partner: n_modes entries. */
 EMA_API void ema_mac_doublets(const ema_mode_set *s, double rel_tol, int *partner);
 
 /* One-to-one assignment maximising the sum of score[i + j * n_rows] over the assigned pairs
