@@ -607,6 +607,60 @@ static void test_classify_model_modes(void **state)
     ema_mode_set_free(s);
 }
 
+/* Folded wavenumbers: the FD model of 102 segments (wavenumbers 0..20) seen at every third
+ * segment, 34 tread and 34 sidewall points. On 34 points n = 18..20 have the patterns of
+ * 16..14; ema_tire_modes_classify gives every mode the model's own family and n back, both
+ * members of each doublet included. */
+static void test_classify_folded(void **state)
+{
+    (void)state;
+    ema_tire_params p;
+    ema_tire_params_default(&p);
+    ema_mode_set *full;
+    assert_int_equal(ema_tire_modes(&p, 102, EMA_TIRE_SOLVER_DFT, 20, &full, NULL), EMA_OK);
+    size_t keep[68], nk = 0;
+    for (size_t j = 0; j < full->n_dof; j++) {
+        int node = full->dof_node[j];
+        int seg = node >= EMA_TIRE_SIDEWALL_NODE0 ? node - EMA_TIRE_SIDEWALL_NODE0
+                                                  : node - EMA_TIRE_TREAD_NODE0;
+        if (seg % 3 == 0)
+            keep[nk++] = j;
+    }
+    assert_int_equal(nk, 68);
+    ema_mode_set *s;
+    assert_int_equal(ema_mode_set_alloc(&s, full->n_modes, nk, NULL), EMA_OK);
+    assert_int_equal(ema_mode_set_set_points(s, full->points, full->n_points, NULL), EMA_OK);
+    for (size_t j = 0; j < nk; j++) {
+        s->dof_node[j] = full->dof_node[keep[j]];
+        s->dof_dir[j] = full->dof_dir[keep[j]];
+    }
+    int folded = 0;
+    for (size_t k = 0; k < s->n_modes; k++) {
+        s->modes[k].index = (int)k + 1;
+        s->modes[k].frequency_hz = full->modes[k].frequency_hz;
+        s->modes[k].damping_ratio = full->modes[k].damping_ratio;
+        for (size_t j = 0; j < nk; j++)
+            s->modes[k].shape[j] = full->modes[k].shape[keep[j]];
+        folded += full->modes[k].n > 17;
+    }
+    assert_true(folded >= 12); /* both families, n = 18..20, doublets */
+    size_t n_ok = ema_tire_modes_classify(s);
+    size_t want = 0;
+    for (size_t k = 0; k < s->n_modes; k++) {
+        int n = full->modes[k].n;
+        if (n == 17)
+            continue; /* the DFT of 34 points resolves n <= 16 only */
+        want++;
+        if (s->modes[k].n != n || strcmp(s->modes[k].family, full->modes[k].family) != 0)
+            fail_msg("mode at %.3f Hz (%s n = %d): classified %s n = %d",
+                     full->modes[k].frequency_hz, full->modes[k].family, n, s->modes[k].family,
+                     s->modes[k].n);
+    }
+    assert_int_equal(n_ok, want);
+    ema_mode_set_free(s);
+    ema_mode_set_free(full);
+}
+
 /* ---- bad input ---- */
 
 static void write_file(const char *path, const char *text)
@@ -729,6 +783,7 @@ int main(void)
         cmocka_unit_test(test_ga_reaches_multistart_optimum),
         cmocka_unit_test(test_classify_synthetic),
         cmocka_unit_test(test_classify_model_modes),
+        cmocka_unit_test(test_classify_folded),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

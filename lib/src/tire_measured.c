@@ -394,6 +394,117 @@ done:
     return st;
 }
 
+/* MAC of two shapes over the set's tread radial DOFs. */
+static double tread_mac(const ema_mode_set *set, const ema_mode *a, const ema_mode *b)
+{
+    double complex ab = 0;
+    double aa = 0, bb = 0;
+    for (size_t j = 0; j < set->n_dof; j++) {
+        const ema_point *pt = ema_mode_set_point(set, set->dof_node[j]);
+        int dir = set->dof_dir[j];
+        if (!pt || strcmp(pt->part, "tread") != 0 || (dir != EMA_DIR_RADIAL && dir != -EMA_DIR_RADIAL))
+            continue;
+        ab += conj(a->shape[j]) * b->shape[j];
+        aa += creal(a->shape[j] * conj(a->shape[j]));
+        bb += creal(b->shape[j] * conj(b->shape[j]));
+    }
+    return aa > 0 && bb > 0 ? creal(ab * conj(ab)) / (aa * bb) : 0.0;
+}
+
+/* Family and wavenumber of every mode of a set: from its shape where that works (modes whose
+ * tread shape has no single harmonic get none), else from the mode's own fields. A tread of N
+ * points samples wavenumbers up to N/2 only: n and N - n have the same pattern on it. Both
+ * families' frequencies grow with n, so of two modes of one family classified into one n whose
+ * tread patterns are alike (MAC over the tread > 0.5: not the two members of a doublet, which
+ * are orthogonal), the higher in frequency is given N - n; a third gets none. fam, wn: n_modes
+ * entries (wn -1 = none). Returns the number of modes with a family and a wavenumber. */
+static size_t classify_all(const ema_mode_set *set, ema_tire_family *fam, int *wn)
+{
+    const size_t nm = set->n_modes;
+    int *nt = ema_calloc(nm ? nm : 1, sizeof *nt);
+    for (size_t k = 0; k < nm; k++) {
+        const ema_mode *mo = &set->modes[k];
+        fam[k] = EMA_TIRE_FAMILY_UNKNOWN;
+        wn[k] = -1;
+        if (!(isfinite(mo->frequency_hz) && mo->frequency_hz > 0))
+            continue;
+        ema_tire_classification c;
+        ema_status cs = ema_tire_mode_classify(set, k, 0, &c, NULL);
+        if (cs == EMA_OK && c.n >= 0 && c.harmonic_fraction < EMA_TIRE_MIN_HARMONIC_FRACTION)
+            continue; /* no single harmonic: the mixed shape of modes not resolved */
+        if (cs == EMA_OK && c.family != EMA_TIRE_FAMILY_UNKNOWN && c.n >= 0) {
+            fam[k] = c.family;
+            wn[k] = c.n;
+            if (nt)
+                nt[k] = c.n_tread;
+        } else if (mo->n >= 0 && ema_tire_family_parse(mo->family, &fam[k]) == 0) {
+            wn[k] = mo->n;
+        }
+        if (fam[k] == EMA_TIRE_FAMILY_UNKNOWN || wn[k] < 0 || wn[k] > EMA_TIRE_MAX_N)
+            fam[k] = EMA_TIRE_FAMILY_UNKNOWN, wn[k] = -1;
+    }
+    /* folding, in order of frequency (insertion sort of the indices; sets are small) */
+    size_t *ord = ema_calloc(nm ? nm : 1, sizeof *ord);
+    size_t n_ok = 0;
+    if (!nt || !ord) { /* out of memory: no folding */
+        for (size_t k = 0; k < nm; k++)
+            n_ok += wn[k] >= 0;
+        free(nt), free(ord);
+        return n_ok;
+    }
+    for (size_t k = 0; k < nm; k++) {
+        size_t j = k;
+        while (j > 0 && set->modes[ord[j - 1]].frequency_hz > set->modes[k].frequency_hz) {
+            ord[j] = ord[j - 1];
+            j--;
+        }
+        ord[j] = k;
+    }
+    for (size_t q = 0; q < nm; q++) {
+        size_t k = ord[q];
+        if (wn[k] < 0)
+            continue;
+        int N = nt[k], lower = 0;
+        for (size_t p = 0; p < q && N > 0; p++) {
+            size_t j = ord[p];
+            lower += wn[j] >= 0 && fam[j] == fam[k] && nt[j] == N &&
+                     (wn[j] == wn[k] || wn[j] == N - wn[k]) &&
+                     tread_mac(set, &set->modes[j], &set->modes[k]) > 0.5;
+        }
+        if (lower == 1 && 2 * wn[k] < N && N - wn[k] <= EMA_TIRE_MAX_N)
+            wn[k] = N - wn[k];
+        else if (lower >= 1)
+            fam[k] = EMA_TIRE_FAMILY_UNKNOWN, wn[k] = -1;
+        n_ok += wn[k] >= 0;
+    }
+    free(nt);
+    free(ord);
+    return n_ok;
+}
+
+size_t ema_tire_modes_classify(ema_mode_set *set)
+{
+    size_t nm = set->n_modes, n_ok = 0;
+    ema_tire_family *fam = ema_calloc(nm ? nm : 1, sizeof *fam);
+    int *wn = ema_calloc(nm ? nm : 1, sizeof *wn);
+    if (fam && wn) {
+        n_ok = classify_all(set, fam, wn);
+        for (size_t k = 0; k < nm; k++) {
+            ema_mode *m = &set->modes[k];
+            if (wn[k] >= 0) {
+                ema_strlcpy(m->family, ema_tire_family_name(fam[k]), sizeof m->family);
+                m->n = wn[k];
+            } else {
+                m->family[0] = '\0';
+                m->n = -1;
+            }
+        }
+    }
+    free(fam);
+    free(wn);
+    return n_ok;
+}
+
 ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measured **out,
                                         ema_error *err)
 {
@@ -404,35 +515,32 @@ ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measur
     ema_status st = ema_tire_measured_alloc(&tab, set->n_modes, err);
     if (st)
         return st;
+    size_t nm = set->n_modes;
+    ema_tire_family *fam = ema_calloc(nm ? nm : 1, sizeof *fam);
+    int *wn = ema_calloc(nm ? nm : 1, sizeof *wn);
+    if (!fam || !wn) {
+        free(fam), free(wn);
+        ema_tire_measured_free(tab);
+        return ema_fail(err, EMA_ENOMEM, "measured modes: out of memory");
+    }
+    classify_all(set, fam, wn);
     size_t n = 0;
-    for (size_t k = 0; k < set->n_modes; k++) {
+    for (size_t k = 0; k < nm; k++) {
         const ema_mode *mo = &set->modes[k];
-        if (!(isfinite(mo->frequency_hz) && mo->frequency_hz > 0))
-            continue;
-        ema_tire_classification c;
-        ema_tire_family fam = EMA_TIRE_FAMILY_UNKNOWN;
-        int wn = -1;
-        ema_status cs = ema_tire_mode_classify(set, k, 0, &c, NULL);
-        if (cs == EMA_OK && c.n >= 0 && c.harmonic_fraction < EMA_TIRE_MIN_HARMONIC_FRACTION)
-            continue; /* no single harmonic: the mixed shape of modes not resolved */
-        if (cs == EMA_OK && c.family != EMA_TIRE_FAMILY_UNKNOWN && c.n >= 0) {
-            fam = c.family;
-            wn = c.n;
-        } else if (mo->n >= 0 && ema_tire_family_parse(mo->family, &fam) == 0) {
-            wn = mo->n;
-        }
-        if (fam == EMA_TIRE_FAMILY_UNKNOWN || wn < 0 || wn > EMA_TIRE_MAX_N)
+        if (wn[k] < 0)
             continue;
         ema_tire_measured_mode *m = &tab->modes[n++];
         m->order = mo->index;
-        m->family = fam;
-        m->n = wn;
+        m->family = fam[k];
+        m->n = wn[k];
         m->frequency_hz = mo->frequency_hz;
         m->damping_ratio = isfinite(mo->damping_ratio) && mo->damping_ratio >= 0 &&
                                    mo->damping_ratio < 1
                                ? mo->damping_ratio
                                : NAN;
     }
+    free(fam);
+    free(wn);
     tab->n_modes = n;
     if (n == 0) {
         ema_tire_measured_free(tab);

@@ -182,10 +182,17 @@ EMA_API ema_status ema_tire_mode_classify(const ema_mode_set *set, size_t k, int
  * of modes too close to be resolved do. */
 #define EMA_TIRE_MIN_HARMONIC_FRACTION 0.8
 
-/* Build a measured table from a mode set: each mode classified (modes without a family or
- * harmonic, or whose harmonic fraction is below EMA_TIRE_MIN_HARMONIC_FRACTION, are skipped;
- * when the set has no tread geometry at all, a mode's own family and n fields are used if set).
- * Returns EMA_OK, EMA_ENOMEM, EMA_ENODATA (no usable mode). */
+/* Classify every mode of set (ema_tire_mode_classify) and write its family and n (or "" and -1)
+ * into the mode: modes whose harmonic fraction is below EMA_TIRE_MIN_HARMONIC_FRACTION get none;
+ * a mode that cannot be classified from its shape keeps its own family and n. N tread points
+ * cannot tell wavenumber n from N - n; both families' frequencies grow with n, so of two modes
+ * of one family classified into one n with alike tread patterns (MAC over the tread DOFs > 0.5,
+ * unlike the orthogonal members of a doublet), the higher in frequency is given N - n, and a
+ * third none. Returns the number of modes with a family and an n. */
+EMA_API size_t ema_tire_modes_classify(ema_mode_set *set);
+
+/* Build a measured table from a mode set, classified as ema_tire_modes_classify() does (modes
+ * without a family or n are skipped). Returns EMA_OK, EMA_ENOMEM, EMA_ENODATA (no usable mode). */
 EMA_API ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measured **out,
                                                 ema_error *err);
 
