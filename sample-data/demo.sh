@@ -19,11 +19,11 @@ echo "== the paper's measured modes: identify the tire model, predict the rest"
 "$ema" tire fit --measured "$here/../tests/data/tire/gl073a-measured-modes.csv" --use 3-6 \
     -o "$out/gl073a-params.json"
 
-echo "== virtual GL073A hammer test: the campaign report"
+echo "== virtual GL073A hammer test: the campaign report (modes per circumferential wavenumber)"
 campaign=$here/gl073a-virtual/campaign.json
 params=()
 [ -f "$here/gl073a-virtual/params.json" ] && params=(--params "$here/gl073a-virtual/params.json")
 start=$(date +%s)
-"$ema" report "$campaign" -o "$out" "${params[@]}" -q
+"$ema" report "$campaign" -o "$out" --wavenumber "${params[@]}" -q
 echo "report written in $(($(date +%s) - start)) s"
 echo "open $(cd "$out" && pwd)/index.html"

@@ -18,6 +18,7 @@
 #include "ema/plot.h"
 #include "ema/tire.h"
 #include "ema/tire_fit.h"
+#include "ema/wavenumber.h"
 #include "ema/uff.h"
 #include "internal.h"
 #include "json_util.h"
@@ -333,27 +334,30 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     mc.band_hz[1] = cfg->band_hz[1];
     mc.order_max = cfg->order_max > 0 ? cfg->order_max : 40;
     const char *method = "lsce";
-    if ((st = run_poles(set, cfg, &mc, &d, &method, note, sizeof note, err)))
-        goto modal_fail;
-    size_t n_sel = 0;
-    if ((st = ema_stab_select(d, NULL, &lam, &n_sel, err)))
-        goto modal_fail;
-    progress(cfg, "modes", 0.55);
-    if ((st = ema_lsfd_fit(set, mc.band_hz, lam, n_sel, 1, &fit, err)) ||
-        (st = ema_modal_modes(set, fit, method, &ms, err)))
-        goto modal_fail;
-    /* Family and wavenumber of each mode from its shape (tread DFT, sidewall phase). */
-    int n_classified = 0;
-    for (size_t k = 0; k < ms->n_modes; k++) {
-        ema_tire_classification c;
-        if (ema_tire_mode_classify(ms, k, 0, &c, &e2) == EMA_OK && c.n >= 0 &&
-            c.family != EMA_TIRE_FAMILY_UNKNOWN) {
-            ema_strlcpy(ms->modes[k].family, ema_tire_family_name(c.family),
-                        sizeof ms->modes[k].family);
-            ms->modes[k].n = c.n;
-            n_classified++;
-        }
+    note[0] = '\0';
+    if (cfg->wavenumber) {
+        /* every harmonic is a one-reference set: the default orders of ema modes --wavenumber */
+        ema_wavenumber_config wc = ema_wavenumber_config_default();
+        wc.plscf = cfg->method && strcmp(cfg->method, "plscf") == 0;
+        method = wc.plscf ? "plscf" : "lsce";
+        mc.order_max = cfg->order_max > 0 ? cfg->order_max : 60;
+        if ((st = ema_wavenumber_modes(set, &mc, NULL, &wc, &ms, &d, &fit, err)))
+            goto modal_fail;
+        snprintf(note, sizeof note, "Identified per circumferential wavenumber. ");
+    } else {
+        if ((st = run_poles(set, cfg, &mc, &d, &method, note, sizeof note, err)))
+            goto modal_fail;
+        size_t n_sel = 0;
+        if ((st = ema_stab_select(d, NULL, &lam, &n_sel, err)))
+            goto modal_fail;
+        progress(cfg, "modes", 0.55);
+        if ((st = ema_lsfd_fit(set, mc.band_hz, lam, n_sel, 1, &fit, err)) ||
+            (st = ema_modal_modes(set, fit, method, &ms, err)))
+            goto modal_fail;
     }
+    /* Family and wavenumber of each mode from its shape (tread DFT, sidewall phase; folded
+     * wavenumbers above N/2 told apart by frequency). */
+    int n_classified = (int)ema_tire_modes_classify(ms);
     ema_rp_join(path, sizeof path, dir, "stabilization.csv");
     if ((st = ema_stab_write_csv(d, path, err)))
         goto done;

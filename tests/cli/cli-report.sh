@@ -241,5 +241,39 @@ else
     }
     check "Chromium screenshot (1280 px wide PNG)" screenshot
 fi
+# Identification per circumferential wavenumber (--wavenumber) on the same campaign: the five
+# opposite-direction modes n = 0..4 (0.1-1 % apart) are each classified once, the tire fit of the
+# report gives back the model's T, k1 and k2 within 0.5 % (EI is barely seen by n = 3..6: within
+# 25 %) and fits its modes within 0.05 %. Not under a wrapper (valgrind): the same path is run
+# by cli-modes.
+if [ -z "${EMA_WRAPPER:-}" ]; then
+    check "ema report --wavenumber runs" "$ema" report "$camp/campaign.json" -o "$tmp/report-wn" \
+        --wavenumber -q
+    wn_fit() {
+        python3 - "$tmp/report-wn" "$tmp/p.json" <<'EOF'
+import csv, json, sys
+d, truth = sys.argv[1], json.load(open(sys.argv[2]))
+modes = json.load(open(d + "/modes.json"))["modes"]
+bad = 0
+for n in range(5):
+    k = sum(1 for m in modes if m.get("family") == "opposite-direction" and m.get("n") == n)
+    print("opposite-direction n = %d classified %d time(s)" % (n, k))
+    bad |= k != 1
+fit = json.load(open(d + "/tire-params.json"))
+for key, tol in (("tension_n", 0.005), ("k1_n_per_m2", 0.005), ("k2_n_per_m2", 0.005),
+                 ("bending_stiffness_n_m2", 0.25)):
+    e = fit[key] / truth[key] - 1
+    print("%s %.6g, model %.6g (%+.3f %%)" % (key, fit[key], truth[key], 100 * e))
+    bad |= abs(e) > tol
+used = [r for r in csv.DictReader(open(d + "/tire-fit.csv")) if r["fitted"] == "1"]
+worst = max(abs(float(r["error_pct"])) for r in used)
+print("%d modes fitted, worst error %.4f %%" % (len(used), worst))
+bad |= len(used) < 8 or worst > 0.05
+sys.exit(bad)
+EOF
+    }
+    check "--wavenumber: close modes classified once, the tire fit gives back the model" wn_fit
+    sed 's/^/# /' "$tmp/out.$n"
+fi
 echo "1..$n"
 exit 0

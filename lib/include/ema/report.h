@@ -15,6 +15,9 @@ typedef struct ema_report_config {
                                   NULL for the GL073A defaults */
     const char *method;        /* pole estimator: "lsce" (default) or "plscf" (LSCE is used, with
                                   a note, when pLSCF is not part of the build) */
+    int wavenumber;            /* 1: identify per circumferential wavenumber
+                                  (ema_wavenumber_modes, with method's estimator) when the
+                                  campaign's roving points form a ring; 0 (default): the whole set */
     double band_hz[2];         /* modal band, Hz; {0, 0} = the whole FRF axis */
     int order_max;             /* highest model order, 2..2000, or 0 (default) for automatic:
                                   40 for LSCE, about 120 poles at the highest order for pLSCF
