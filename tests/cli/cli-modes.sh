@@ -94,6 +94,37 @@ ok "leaving modes out raises the error" '
     w3=$(sed -n "s/.*worst error \([0-9.]*\).*/\1/p" "$T/synth3.txt");
     awk -v a="$w1" -v b="$w3" "BEGIN { exit !(b > a + 10) }"'
 
+# --wavenumber on a ring of 6 hammer points (tread and sidewall responses): every mode carries
+# its harmonic n = 0..3; the same-direction modes n = 0..3 of the simulated model (truth.json)
+# are found within 0.05 % with their n, and the opposite-direction n = 0 and 1 (188.5 and
+# 188.7 Hz, 0.1 % apart) both within 0.05 %.
+"$ema" tire params -o "$T/ring-p.json" 2>"$T/err.txt" &&
+    "$ema" simulate --params "$T/ring-p.json" -o "$T/ring" --points 6 --no-rim --seed 3 -q \
+        2>"$T/err.txt" &&
+    "$ema" frf "$T/ring/campaign.json" -o "$T/ring-frf.uff" -q 2>"$T/err.txt" &&
+    "$ema" modes "$T/ring-frf.uff" --wavenumber --campaign "$T/ring/campaign.json" \
+        --band 40:310 -o "$T/ring-modes.json" -q 2>"$T/err.txt"
+rc=$?
+ok "modes per wavenumber on a ring of 6 points" '[ $rc -eq 0 ] && [ -s "$T/ring-modes.json" ]'
+ring_check() {
+    python3 - "$T/ring/truth.json" "$T/ring-modes.json" >"$T/err.txt" 2>&1 <<'EOF'
+import json, sys
+truth = json.load(open(sys.argv[1]))["modes"]
+found = json.load(open(sys.argv[2]))["modes"]
+bad = any(m.get("n", -1) not in range(4) for m in found)
+for fam, n in [("same-direction", k) for k in range(4)] + [("opposite-direction", 0),
+                                                          ("opposite-direction", 1)]:
+    t = next(t for t in truth if t["family"] == fam and t["n"] == n)
+    hit = [m for m in found if m.get("n") == n and
+           abs(m["frequency_hz"] / t["frequency_hz"] - 1) < 5e-4]
+    print("%s n = %d %.3f Hz: %s" % (fam, n, t["frequency_hz"],
+                                    ", ".join("%.3f" % m["frequency_hz"] for m in hit) or "none"))
+    bad |= not hit
+sys.exit(bad)
+EOF
+}
+ok "the ring's modes with their wavenumbers" 'ring_check'
+
 # Usage errors: exit 2
 usage() { "$ema" modes "$@" >/dev/null 2>"$T/err.txt"; [ $? -eq 2 ]; }
 ok "--method foo exits 2" 'usage "$T/frf.uff" -o "$T/x.json" --method foo'
