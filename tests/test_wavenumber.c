@@ -213,14 +213,17 @@ static void split_refuses(void **state)
 
 /* Identify the ring model's modes per wavenumber; every model mode is found within tol_f, tol_z,
  * with its wavenumber and MAC > min_mac; returns the number of modes found. */
-static size_t identify(const ema_frf_set *s, const ring_model *m, int plscf, double tol_f,
-                       double tol_z, double min_mac, int assert_all)
+static size_t identify_leak(const ema_frf_set *s, const ring_model *m, int plscf, double tol_f,
+                            double tol_z, double min_mac, int assert_all, double leak_ratio,
+                            size_t *n_modes)
 {
     ema_modal_config cfg = ema_modal_config_default();
     cfg.band_hz[0] = 20;
     cfg.band_hz[1] = 330;
     ema_wavenumber_config wc = ema_wavenumber_config_default();
     wc.plscf = plscf;
+    if (leak_ratio >= 0)
+        wc.leak_ratio = leak_ratio;
     ema_mode_set *ms = NULL;
     ema_stab_diagram *d = NULL;
     ema_error err;
@@ -267,9 +270,17 @@ static size_t identify(const ema_frf_set *s, const ring_model *m, int plscf, dou
                   plscf ? "plscf" : "lsce", ms->n_modes, found, m->n_modes);
     if (assert_all)
         assert_int_equal(ms->n_modes, m->n_modes);
+    if (n_modes)
+        *n_modes = ms->n_modes;
     ema_mode_set_free(ms);
     ema_stab_diagram_free(d);
     return found;
+}
+
+static size_t identify(const ema_frf_set *s, const ring_model *m, int plscf, double tol_f,
+                       double tol_z, double min_mac, int assert_all)
+{
+    return identify_leak(s, m, plscf, tol_f, tol_z, min_mac, assert_all, -1, NULL);
 }
 
 /* 40 dB: every mode, the trio 0.1 % and 0.4 % apart included, within 0.05 % and 2 %, shapes
@@ -318,6 +329,27 @@ static void ring_30db(void **state)
     ema_frf_set_free(s);
 }
 
+/* A test not exactly axisymmetric: the hammer of point 5 reads 3 % high (its FRFs 3 % low),
+ * which leaks every mode into every harmonic about 35 dB down; at 80 dB the estimator finds
+ * the leaked poles (more than the 8 modes without the leakage filter), and the filter drops
+ * them: the 8 modes and nothing else. */
+static void ring_leakage(void **state)
+{
+    (void)state;
+    ring_model m = ring_default();
+    ema_frf_set *s = ring_set(&m, 0.0, 80, 29);
+    for (size_t i = 0; i < s->n_frf; i++)
+        if (s->ref_node[i] == 5)
+            for (size_t l = 0; l < s->n_freq; l++)
+                s->h[l + i * s->n_freq] /= 1.03;
+    size_t n_raw = 0;
+    identify_leak(s, &m, 1, 5e-4, 0.02, 0.99, 0, 0, &n_raw);
+    print_message("# without the leakage filter: %zu modes\n", n_raw);
+    assert_true(n_raw > m.n_modes);
+    identify_leak(s, &m, 1, 5e-4, 0.02, 0.999, 1, -1, NULL);
+    ema_frf_set_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -326,6 +358,7 @@ int main(void)
         cmocka_unit_test(split_refuses),
         cmocka_unit_test(ring_40db),
         cmocka_unit_test(ring_30db),
+        cmocka_unit_test(ring_leakage),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

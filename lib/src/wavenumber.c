@@ -38,6 +38,7 @@ ema_wavenumber_config ema_wavenumber_config_default(void)
     c.plscf = 1;
     c.min_energy_ratio = 1e-3;
     c.residuals = 1;
+    c.leak_ratio = 0.1;
     return c;
 }
 
@@ -239,6 +240,7 @@ typedef struct {
     double f;              /* sort key: |unwindowed lambda| */
     size_t channel;
     size_t index;          /* position in the channel's LSFD result */
+    double amplitude;      /* norm of its residues over the ring (all FRFs) */
 } wpole;
 
 static int cmp_wpole(const void *a, const void *b)
@@ -300,6 +302,9 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
     if (!(wc.min_energy_ratio >= 0 && wc.min_energy_ratio <= 1))
         return ema_fail(err, EMA_EINVAL, "min_energy_ratio = %g: expected 0..1",
                         wc.min_energy_ratio);
+    if (!(wc.leak_ratio >= 0 && wc.leak_ratio < 1))
+        return ema_fail(err, EMA_EINVAL, "leak_ratio = %g: expected 0 <= leak_ratio < 1",
+                        wc.leak_ratio);
     ema_wavenumber_split *s = NULL;
     ema_status st = ema_wavenumber_split_create(set, &s, err);
     if (st)
@@ -363,6 +368,37 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
     if (n_wp == 0) {
         st = ema_fail(err, EMA_ENODATA, "no mode in any of the %zu wavenumber channels", nc);
         goto done;
+    }
+    /* Amplitude over the ring of each mode: its residues at the fixed DOFs times the norm of
+     * the channel's pattern, sum_k g^2 = 1/w_c. */
+    for (size_t r = 0; r < n_wp; r++) {
+        const ema_wavenumber_channel *ch = &s->channels[wp[r].channel];
+        const ema_lsfd_result *cf = cfit[wp[r].channel];
+        int edge = ch->n == 0 || (N % 2 == 0 && (size_t)ch->n * 2 == N);
+        double a = 0;
+        for (size_t f = 0; f < nfix; f++) {
+            double complex rho = cf->residue[f + wp[r].index * nfix];
+            a += creal(rho * conj(rho));
+        }
+        wp[r].amplitude = sqrt(a * (edge ? (double)N : (double)N / 2));
+    }
+    /* Leakage: a mode far weaker than a mode of another harmonic at the same pole. */
+    if (wc.leak_ratio > 0) {
+        size_t kept = 0;
+        for (size_t r = 0; r < n_wp; r++) {
+            double complex lr = ema_modal_unwindow(wp[r].lambda, set->exp_window_tau_s);
+            int leak = 0;
+            for (size_t q = 0; q < n_wp && !leak; q++) {
+                if (wp[q].channel == wp[r].channel || !(wp[r].amplitude < wc.leak_ratio * wp[q].amplitude))
+                    continue;
+                double complex lq = ema_modal_unwindow(wp[q].lambda, set->exp_window_tau_s);
+                double zr = -creal(lr) / cabs(lr), zq = -creal(lq) / cabs(lq);
+                leak = fabs(cabs(lr) / cabs(lq) - 1) <= 0.005 && fabs(zr - zq) <= 0.2 * zq;
+            }
+            if (!leak)
+                wp[kept++] = wp[r];
+        }
+        n_wp = kept;
     }
     qsort(wp, n_wp, sizeof *wp, cmp_wpole);
     /* Assemble the LSFD result over the set's FRFs. */

@@ -70,6 +70,13 @@ typedef struct ema_wavenumber_config {
     double min_energy_ratio; /* channels with energy_ratio below this are not identified
                                (default 1e-3: 30 dB below the strongest) */
     int residuals;          /* fit lower and upper residuals in LSFD (default 1) */
+    double leak_ratio;      /* a mode whose amplitude over the ring is below leak_ratio times
+                               that of a mode of another harmonic at nearly the same pole
+                               (frequency within 0.5 %, damping within 20 %) is taken for
+                               leakage of that mode and dropped: a test not exactly
+                               axisymmetric leaks every mode into the other harmonics, which
+                               the estimator identifies at high signal-to-noise ratios
+                               (default 0.1, 20 dB; 0 keeps every mode) */
 } ema_wavenumber_config;
 
 /* Defaults of the fields above. */
