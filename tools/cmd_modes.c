@@ -247,52 +247,46 @@ int cmd_modes(int argc, char **argv)
     int progress = cli_progress_enabled(quiet);
     if (progress)
         cli_progress(CMD, "%s: poles of orders %d..%d", in, cfg.order_min, cfg.order_max);
+    ema_status pst;
     if (wavenumber) {
         ema_wavenumber_config wc = ema_wavenumber_config_default();
         wc.plscf = plscf;
         wc.residuals = residuals;
-        if (ema_wavenumber_modes(set, &cfg, NULL, &wc, &ms, &d, &fit, &err)) {
-            if (progress)
-                cli_progress_done();
-            prefix(&err, in);
-            goto fail;
+        pst = ema_wavenumber_modes(set, &cfg, NULL, &wc, &ms, &d, &fit, &err);
+    } else {
+        if (plscf && !order_max_given) {
+            cfg.order_max = ema_plscf_default_order_max(set, &cfg);
+            if (cfg.order_max < cfg.order_min)
+                cfg.order_max = cfg.order_min;
         }
-        if (progress)
-            cli_progress_done();
-        goto write;
-    }
-    if (plscf && !order_max_given) {
-        cfg.order_max = ema_plscf_default_order_max(set, &cfg);
-        if (cfg.order_max < cfg.order_min)
-            cfg.order_max = cfg.order_min;
-    }
-    if ((plscf ? ema_plscf_poles : ema_lsce_poles)(set, &cfg, &d, &err)) {
-        if (progress)
-            cli_progress_done();
-        prefix(&err, in);
-        goto fail;
+        pst = (plscf ? ema_plscf_poles : ema_lsce_poles)(set, &cfg, &d, &err);
     }
     if (progress)
         cli_progress_done();
-    if (n_sel > 0) {
-        lam = calloc((size_t)n_sel, sizeof *lam);
-        if (!lam)
-            goto fail;
-        if (ema_stab_pick(d, sel, (size_t)n_sel, lam, &err)) {
+    if (pst) {
+        prefix(&err, in);
+        goto fail;
+    }
+    if (!wavenumber) {
+        if (n_sel > 0) {
+            lam = calloc((size_t)n_sel, sizeof *lam);
+            if (!lam)
+                goto fail;
+            if (ema_stab_pick(d, sel, (size_t)n_sel, lam, &err)) {
+                prefix(&err, in);
+                goto fail;
+            }
+            n = (size_t)n_sel;
+        } else if (ema_stab_select(d, NULL, &lam, &n, &err)) {
             prefix(&err, in);
             goto fail;
         }
-        n = (size_t)n_sel;
-    } else if (ema_stab_select(d, NULL, &lam, &n, &err)) {
-        prefix(&err, in);
-        goto fail;
+        if (ema_lsfd_fit(set, cfg.band_hz, lam, n, residuals, &fit, &err) ||
+            ema_modal_modes(set, fit, method, &ms, &err)) {
+            prefix(&err, in);
+            goto fail;
+        }
     }
-    if (ema_lsfd_fit(set, cfg.band_hz, lam, n, residuals, &fit, &err) ||
-        ema_modal_modes(set, fit, method, &ms, &err)) {
-        prefix(&err, in);
-        goto fail;
-    }
-write:
     if (stab_csv) {
         cli_register_output(stab_csv);
         if (ema_stab_write_csv(d, stab_csv, &err))
