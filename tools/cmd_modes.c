@@ -270,8 +270,11 @@ int cmd_modes(int argc, char **argv)
     if (!wavenumber) {
         if (n_sel > 0) {
             lam = calloc((size_t)n_sel, sizeof *lam);
-            if (!lam)
+            if (!lam) {
+                err.status = EMA_ENOMEM;
+                snprintf(err.detail, sizeof err.detail, "out of memory");
                 goto fail;
+            }
             if (ema_stab_pick(d, sel, (size_t)n_sel, lam, &err)) {
                 prefix(&err, in);
                 goto fail;

@@ -10,12 +10,6 @@
 #define EMA_PRINTF(a, b) __attribute__((format(printf, a, b)))
 #else
 #define EMA_PRINTF(a, b)
-/* Format v like printf("%*.*E", width, prec, v) into buf (cap >= width + 1 and >= prec + 9),
- * without the locale machinery: about ten times faster, for the fixed-width numbers of UFF files.
- * Precisions above 14 go to printf. The last digit may differ from printf's by one where v lies within a rounding error of a
- * tie. Returns the number of characters written. */
-int ema_format_e(char *buf, size_t cap, double v, int width, int prec);
-
 #endif
 
 /* Set err (if not NULL) to status with a printf-style detail; returns status, so that
@@ -33,8 +27,8 @@ void ema_strlcpy(char *dst, const char *src, size_t cap);
 
 /* Format v like printf("%*.*E", width, prec, v) into buf (cap >= width + 1 and >= prec + 9),
  * without the locale machinery: about ten times faster, for the fixed-width numbers of UFF files.
- * Precisions above 14 go to printf. The last digit may differ from printf's by one where v lies within a rounding error of a
- * tie. Returns the number of characters written. */
+ * Precisions above 14 go to printf. The last digit may differ from printf's by one where v lies
+ * within a rounding error of a tie. Returns the number of characters written. */
 int ema_format_e(char *buf, size_t cap, double v, int width, int prec);
 
 #endif
