@@ -189,6 +189,26 @@ int cmd_simulate(int argc, char **argv)
         cli_error(cmd, "%s: %s", params_path, ema_error_detail(&err));
         return EXIT_RUNTIME;
     }
+    /* Rayleigh damping makes the highest modes overdamped (damping ratio >= 1), which the
+     * oscillator responses cannot represent; above the Nyquist frequency they add only a
+     * quasi-static response, negligible in the band, and are left out. */
+    size_t kept = 0, dropped = 0;
+    double f_drop = INFINITY;
+    for (size_t k = 0; k < set->n_modes; k++) {
+        ema_mode *md = &set->modes[k];
+        if (md->damping_ratio >= 1 && md->frequency_hz > 0.5 * cfg.fs_hz) {
+            free(md->shape);
+            dropped++;
+            f_drop = fmin(f_drop, md->frequency_hz);
+            continue;
+        }
+        md->index = (int)kept + 1;
+        set->modes[kept++] = *md;
+    }
+    set->n_modes = kept;
+    if (dropped && !quiet)
+        fprintf(stderr, "ema %s: %zu overdamped modes (%.0f Hz and above, beyond the Nyquist "
+                "frequency) left out\n", cmd, dropped, f_drop);
     /* the layout: tread points T01.., sidewall D and rim R at 0 degrees */
     size_t n_pts = points + 2;
     ema_point *pts = calloc(n_pts, sizeof *pts);

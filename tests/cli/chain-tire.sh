@@ -195,5 +195,22 @@ PY
 }
 check "full campaign: every mode of wavenumber <= 17 within 0.1 % but two folded ones" compare_wn
 sed 's/^/# /' "$tmp/out.$n"
+# Rayleigh damping at the GL073A defaults makes the highest modes of the tangential-stiffness
+# model overdamped (9.6 kHz and up); ema simulate leaves them out, says so, and records the
+# test. (Its driving-point FRF differs from the model's by 4.4 %, that of the baseline model,
+# where nothing is left out, by 4.7 %: the exponential window and the finite blocks.)
+tangential() {
+    "$ema" tire params --default -o "$tmp/tg.json" &&
+        python3 - "$tmp/tg.json" <<'PY' &&
+import json, sys
+p = json.load(open(sys.argv[1]))
+p["effect"] = {"name": "tangential-stiffness", "tangential_stiffness_n_per_m2": 2e6}
+json.dump(p, open(sys.argv[1], "w"))
+PY
+        "$ema" simulate --params "$tmp/tg.json" -o "$tmp/tg" --points 6 --hits 1 2>"$tmp/tg.err" &&
+        grep -q "overdamped modes (.* Hz and above, beyond the Nyquist frequency) left out" \
+            "$tmp/tg.err" && [ -s "$tmp/tg/hits/T06.flac" ]
+}
+check "simulate a model whose highest modes are overdamped" tangential
 echo "1..$n"
 exit 0
