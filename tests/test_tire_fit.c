@@ -661,6 +661,73 @@ static void test_classify_folded(void **state)
     ema_mode_set_free(full);
 }
 
+/* The order rule: the FD model of 102 segments at 34 points (wavenumbers 0..12) with two extra
+ * modes. A copy of the same-direction n = 10 shape with the sidewall reversed at 171 Hz (the
+ * family of a weak identified shape come out wrong: "opposite-direction n = 10", below the
+ * family's n = 0 at 188 Hz) gets no label, and the model's opposite-direction n = 10 keeps its
+ * n instead of being folded to 24. A copy of the same-direction n = 1 shape at 120 Hz (the rim
+ * mode of a flexible rim) keeps n = 1. Every model mode keeps its own labels. */
+static void test_classify_order(void **state)
+{
+    (void)state;
+    ema_tire_params p;
+    ema_tire_params_default(&p);
+    ema_mode_set *full;
+    assert_int_equal(ema_tire_modes(&p, 102, EMA_TIRE_SOLVER_DFT, 12, &full, NULL), EMA_OK);
+    size_t keep[68], nk = 0;
+    for (size_t j = 0; j < full->n_dof; j++) {
+        int node = full->dof_node[j];
+        int seg = node >= EMA_TIRE_SIDEWALL_NODE0 ? node - EMA_TIRE_SIDEWALL_NODE0
+                                                  : node - EMA_TIRE_TREAD_NODE0;
+        if (seg % 3 == 0)
+            keep[nk++] = j;
+    }
+    const size_t nm = full->n_modes + 2;
+    ema_mode_set *s;
+    assert_int_equal(ema_mode_set_alloc(&s, nm, nk, NULL), EMA_OK);
+    assert_int_equal(ema_mode_set_set_points(s, full->points, full->n_points, NULL), EMA_OK);
+    for (size_t j = 0; j < nk; j++) {
+        s->dof_node[j] = full->dof_node[keep[j]];
+        s->dof_dir[j] = full->dof_dir[keep[j]];
+    }
+    size_t src[2] = {SIZE_MAX, SIZE_MAX};
+    for (size_t k = 0; k < full->n_modes; k++) {
+        const ema_mode *m = &full->modes[k];
+        if (strcmp(m->family, "same-direction") == 0 && m->n == 10 && src[0] == SIZE_MAX)
+            src[0] = k;
+        if (strcmp(m->family, "same-direction") == 0 && m->n == 1 && src[1] == SIZE_MAX)
+            src[1] = k;
+    }
+    assert_true(src[0] != SIZE_MAX && src[1] != SIZE_MAX);
+    for (size_t k = 0; k < nm; k++) {
+        size_t from = k < full->n_modes ? k : src[k - full->n_modes];
+        ema_mode *d = &s->modes[k];
+        d->index = (int)k + 1;
+        d->frequency_hz = k < full->n_modes ? full->modes[k].frequency_hz
+                                            : (k == full->n_modes ? 171.0 : 120.0);
+        d->damping_ratio = 0.02;
+        for (size_t j = 0; j < nk; j++) {
+            double complex v = full->modes[from].shape[keep[j]];
+            int side = s->dof_node[j] >= EMA_TIRE_SIDEWALL_NODE0;
+            d->shape[j] = k == full->n_modes && side ? -v : v;
+        }
+    }
+    ema_tire_modes_classify(s);
+    for (size_t k = 0; k < full->n_modes; k++)
+        if (s->modes[k].n != full->modes[k].n ||
+            strcmp(s->modes[k].family, full->modes[k].family) != 0)
+            fail_msg("model mode at %.3f Hz (%s n = %d): classified %s n = %d",
+                     full->modes[k].frequency_hz, full->modes[k].family, full->modes[k].n,
+                     s->modes[k].family, s->modes[k].n);
+    const ema_mode *bogus = &s->modes[full->n_modes], *rim = &s->modes[full->n_modes + 1];
+    assert_int_equal(bogus->n, -1);
+    assert_string_equal(bogus->family, "");
+    assert_int_equal(rim->n, 1);
+    assert_string_equal(rim->family, "same-direction");
+    ema_mode_set_free(s);
+    ema_mode_set_free(full);
+}
+
 /* ---- bad input ---- */
 
 static void write_file(const char *path, const char *text)
@@ -784,6 +851,7 @@ int main(void)
         cmocka_unit_test(test_classify_synthetic),
         cmocka_unit_test(test_classify_model_modes),
         cmocka_unit_test(test_classify_folded),
+        cmocka_unit_test(test_classify_order),
         cmocka_unit_test(test_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -416,8 +416,12 @@ static double tread_mac(const ema_mode_set *set, const ema_mode *a, const ema_mo
  * points samples wavenumbers up to N/2 only: n and N - n have the same pattern on it. Both
  * families' frequencies grow with n, so of two modes of one family classified into one n whose
  * tread patterns are alike (MAC over the tread > 0.5: not the two members of a doublet, which
- * are orthogonal), the higher in frequency is given N - n; a third gets none. fam, wn: n_modes
- * entries (wn -1 = none). Returns the number of modes with a family and a wavenumber. */
+ * are orthogonal), the higher in frequency is given N - n if it lies at or above the family's
+ * modes of n <= N/2 (else it keeps n: a second mode of that n); a third gets none. The same
+ * order rules out modes whose family came out wrong: a mode of n >= 2 whose frequency is more
+ * than 1 % out of order against others of its family (n >= 2; rim and hub motion moves n = 0
+ * and 1 alone) loses its labels, the worst first. fam, wn: n_modes entries (wn -1 = none).
+ * Returns the number of modes with a family and a wavenumber. */
 static size_t classify_all(const ema_mode_set *set, ema_tire_family *fam, int *wn)
 {
     const size_t nm = set->n_modes;
@@ -443,13 +447,18 @@ static size_t classify_all(const ema_mode_set *set, ema_tire_family *fam, int *w
         if (fam[k] == EMA_TIRE_FAMILY_UNKNOWN || wn[k] < 0 || wn[k] > EMA_TIRE_MAX_N)
             fam[k] = EMA_TIRE_FAMILY_UNKNOWN, wn[k] = -1;
     }
-    /* folding, in order of frequency (insertion sort of the indices; sets are small) */
+    /* Folding and order, in order of frequency (insertion sort of the indices; sets are
+     * small). The shapes' own labels are fam0/wn0; active modes take part. */
     size_t *ord = ema_calloc(nm ? nm : 1, sizeof *ord);
+    ema_tire_family *fam0 = ema_calloc(nm ? nm : 1, sizeof *fam0);
+    int *wn0 = ema_calloc(nm ? nm : 1, sizeof *wn0);
+    unsigned char *active = ema_calloc(nm ? nm : 1, 1);
+    int *lowerc = ema_calloc(nm ? nm : 1, sizeof *lowerc);
     size_t n_ok = 0;
-    if (!nt || !ord) { /* out of memory: no folding */
+    if (!nt || !ord || !fam0 || !wn0 || !active || !lowerc) { /* out of memory: no folding */
         for (size_t k = 0; k < nm; k++)
             n_ok += wn[k] >= 0;
-        free(nt), free(ord);
+        free(nt), free(ord), free(fam0), free(wn0), free(active), free(lowerc);
         return n_ok;
     }
     for (size_t k = 0; k < nm; k++) {
@@ -459,26 +468,67 @@ static size_t classify_all(const ema_mode_set *set, ema_tire_family *fam, int *w
             j--;
         }
         ord[j] = k;
+        fam0[k] = fam[k], wn0[k] = wn[k], active[k] = wn[k] >= 0;
     }
-    for (size_t q = 0; q < nm; q++) {
-        size_t k = ord[q];
-        if (wn[k] < 0)
-            continue;
-        int N = nt[k], lower = 0;
-        for (size_t p = 0; p < q && N > 0; p++) {
-            size_t j = ord[p];
-            lower += wn[j] >= 0 && fam[j] == fam[k] && nt[j] == N &&
-                     (wn[j] == wn[k] || wn[j] == N - wn[k]) &&
-                     tread_mac(set, &set->modes[j], &set->modes[k]) > 0.5;
+    for (;;) {
+        /* folding: of two alike modes of one family and n, the higher is N - n when it lies at
+         * or above the family's other modes of n <= N/2 (else it is a second mode of that n, as
+         * the rim mode that a flexible rim adds to n = 1); a third gets none */
+        double f_top[2] = {0, 0}; /* per family (active modes have one) */
+        for (size_t q = 0; q < nm; q++) {
+            size_t k = ord[q];
+            lowerc[k] = 0;
+            if (!active[k])
+                continue;
+            for (size_t p = 0; p < q && nt[k] > 0; p++) {
+                size_t j = ord[p];
+                lowerc[k] += active[j] && fam0[j] == fam0[k] && nt[j] == nt[k] &&
+                             wn0[j] == wn0[k] &&
+                             tread_mac(set, &set->modes[j], &set->modes[k]) > 0.5;
+            }
+            if (lowerc[k] == 0 && 2 * wn0[k] <= nt[k])
+                f_top[fam0[k]] = fmax(f_top[fam0[k]], set->modes[k].frequency_hz);
         }
-        if (lower == 1 && 2 * wn[k] < N && N - wn[k] <= EMA_TIRE_MAX_N)
-            wn[k] = N - wn[k];
-        else if (lower >= 1)
-            fam[k] = EMA_TIRE_FAMILY_UNKNOWN, wn[k] = -1;
+        for (size_t k = 0; k < nm; k++) {
+            int N = nt[k];
+            fam[k] = fam0[k], wn[k] = active[k] ? wn0[k] : -1;
+            if (wn[k] < 0 || lowerc[k] == 0)
+                continue;
+            if (lowerc[k] == 1 && 2 * wn0[k] < N && N - wn0[k] <= EMA_TIRE_MAX_N &&
+                set->modes[k].frequency_hz >= 0.99 * f_top[fam0[k]])
+                wn[k] = N - wn0[k];
+            else if (lowerc[k] >= 2)
+                fam[k] = EMA_TIRE_FAMILY_UNKNOWN, wn[k] = -1;
+        }
+        /* order: within a family the frequency grows with n (n >= 2: rim and hub motion moves
+         * n = 0 and 1 alone); the mode that breaks it by more than 1 % against the most others
+         * of its family (a weak shape whose family came out wrong) leaves, and the folding is
+         * done again without it */
+        size_t worst = SIZE_MAX, worst_v = 0;
+        for (size_t k = 0; k < nm; k++) {
+            if (wn[k] < 2)
+                continue;
+            size_t v = 0;
+            double fk = set->modes[k].frequency_hz;
+            for (size_t j = 0; j < nm; j++) {
+                if (j == k || wn[j] < 2 || fam[j] != fam[k])
+                    continue;
+                double fj = set->modes[j].frequency_hz;
+                v += (wn[j] < wn[k] && fj > 1.01 * fk) || (wn[j] > wn[k] && 1.01 * fj < fk);
+            }
+            if (v > worst_v)
+                worst_v = v, worst = k;
+        }
+        if (worst == SIZE_MAX)
+            break;
+        active[worst] = 0;
+    }
+    for (size_t k = 0; k < nm; k++) {
+        if (wn[k] < 0)
+            fam[k] = EMA_TIRE_FAMILY_UNKNOWN;
         n_ok += wn[k] >= 0;
     }
-    free(nt);
-    free(ord);
+    free(nt), free(ord), free(fam0), free(wn0), free(active), free(lowerc);
     return n_ok;
 }
 

@@ -187,8 +187,11 @@ EMA_API ema_status ema_tire_mode_classify(const ema_mode_set *set, size_t k, int
  * a mode that cannot be classified from its shape keeps its own family and n. N tread points
  * cannot tell wavenumber n from N - n; both families' frequencies grow with n, so of two modes
  * of one family classified into one n with alike tread patterns (MAC over the tread DOFs > 0.5,
- * unlike the orthogonal members of a doublet), the higher in frequency is given N - n, and a
- * third none. Returns the number of modes with a family and an n. */
+ * unlike the orthogonal members of a doublet), the higher in frequency is given N - n when it
+ * lies at or above the family's other modes of n <= N/2 (else it keeps n), and a third none.
+ * A mode of n >= 2 more than 1 % out of frequency order against others of its family (n >= 2)
+ * gets none, the worst first (docs/tire-fit.md). Returns the number of modes with a family and
+ * an n. */
 EMA_API size_t ema_tire_modes_classify(ema_mode_set *set);
 
 /* Build a measured table from a mode set, classified as ema_tire_modes_classify() does (modes
