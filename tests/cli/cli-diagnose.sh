@@ -11,7 +11,8 @@
 #   (EI +21 %, T -5 %, k1 -12 %, k2 +7 %), so that the fit has to find them;
 # - Rayleigh damping of 0.8-1.1 % (0.4 times the GL073A defaults): at the default 2-2.6 % the
 #   half-power bandwidths of the opposite-direction modes (10 Hz at 200 Hz) exceed their spacing,
-#   and the identified shapes mix neighbouring wavenumbers so that they cannot be classified;
+#   and the identified shapes mix neighbouring wavenumbers so that they cannot be classified
+#   (the last cases run at the default damping with the identification per wavenumber);
 # - one hit per tread point, 34 points, 50 dB SNR: the chain of a case takes about 3 s of CPU;
 # - modes are identified in two bands, 30-152 Hz and 198-312 Hz (order 30), merged into one
 #   ema-modes-1 file: between them lie the sidewall cluster of same-direction n >= 9 modes
@@ -33,7 +34,7 @@ set -u
 # the effect object EFFECT_JSON ("" = none)
 make_params() {
     $EMA tire params --default -o "$WORK/default.json" || return 1
-    python3 - "$WORK/default.json" "$1" "$2" <<'EOF'
+    python3 - "$WORK/default.json" "$1" "$2" "$DAMPING" <<'EOF'
 import json, sys
 p = json.load(open(sys.argv[1]))
 p["bending_stiffness_n_m2"] *= 1.21
@@ -41,8 +42,8 @@ p["tension_n"] *= 0.95
 p["k1_n_per_m2"] *= 0.88
 p["k2_n_per_m2"] *= 1.07
 d = p["damping"]
-d["alpha_per_s"] *= 0.4
-d["beta_s"] *= 0.4
+d["alpha_per_s"] *= float(sys.argv[4])
+d["beta_s"] *= float(sys.argv[4])
 if sys.argv[3]:
     p["effect"] = json.loads(sys.argv[3])
 json.dump(p, open(sys.argv[2], "w"), indent=1)
@@ -93,6 +94,20 @@ json.dump(out, open(sys.argv[1], "w"), indent=1)
 EOF
 }
 
+# identify DIR: DIR/modes.json from DIR/frf.uff, in the two bands or per wavenumber ($MODES)
+identify() {
+    if [ "$MODES" = wavenumber ]; then
+        $EMA modes "$1/frf.uff" --campaign "$1/camp/campaign.json" --wavenumber \
+            -o "$1/modes.json" -q
+    else
+        $EMA modes "$1/frf.uff" --campaign "$1/camp/campaign.json" --band "$BAND_LO" \
+            --order-max 30 -o "$1/modes-lo.json" -q &&
+            $EMA modes "$1/frf.uff" --campaign "$1/camp/campaign.json" --band "$BAND_HI" \
+                --order-max 30 -o "$1/modes-hi.json" -q &&
+            merge_modes "$1/modes.json" "$1/modes-lo.json" "$1/modes-hi.json"
+    fi
+}
+
 # run_case NAME EFFECT_JSON EXPECTED KEY VALUE [SIMULATE OPTIONS...]
 run_case() {
     local name=$1 effect=$2 want=$3 key=$4 value=$5
@@ -107,11 +122,7 @@ run_case() {
     fi
     if ! { $EMA simulate --params "$d/p.json" -o "$d/camp" --hits 1 --seed "${SEED:-7}" -q "$@" &&
            $EMA frf "$d/camp/campaign.json" -o "$d/frf.uff" -q &&
-           $EMA modes "$d/frf.uff" --campaign "$d/camp/campaign.json" --band "$BAND_LO" --order-max 30 \
-               -o "$d/modes-lo.json" -q &&
-           $EMA modes "$d/frf.uff" --campaign "$d/camp/campaign.json" --band "$BAND_HI" --order-max 30 \
-               -o "$d/modes-hi.json" -q &&
-           merge_modes "$d/modes.json" "$d/modes-lo.json" "$d/modes-hi.json" &&
+           identify "$d"  &&
            $EMA diagnose --measured "$d/modes.json" --frf "$d/frf.uff" \
                --campaign "$d/camp/campaign.json" --n-segments 102 -o "$d/diag.json" \
                --md "$d/diag.md" -q; } >"$log" 2>&1; then
@@ -129,6 +140,8 @@ run_case() {
 
 BAND_LO=30:152
 BAND_HI=198:312
+DAMPING=0.4
+MODES=bands
 run_case none "" baseline - 0
 run_case sidewall-distributed-mass \
     '{"name": "sidewall-distributed-mass", "sidewall_mass_spread": 0.6}' \
@@ -147,4 +160,28 @@ run_case nonuniformity '{"name": "nonuniformity", "nonuniformity_amplitude": 0.1
     nonuniformity nonuniformity_amplitude 0.1
 run_case sensor-mass '{"name": "sensor-mass", "sensor_mass_kg": 0.5}' \
     sensor-mass sensor_mass_kg 0.5
+
+# The same at the GL073A damping (2-3.5 %), the modes identified per circumferential wavenumber
+# over the whole band (ema modes --wavenumber), which separates what the bands above leave out.
+# The sensor mass is left out: a 0.5 kg point mass at the accelerometer is far from
+# axisymmetric, and the harmonics it couples are not identified apart (docs/diagnosis.md).
+DAMPING=1.0
+MODES=wavenumber
+run_case none@damped "" baseline - 0
+run_case sidewall-distributed-mass@damped \
+    '{"name": "sidewall-distributed-mass", "sidewall_mass_spread": 0.6}' \
+    sidewall-distributed-mass sidewall_mass_spread 0.6
+run_case sidewall-shear-coupling@damped \
+    '{"name": "sidewall-shear-coupling", "sidewall_shear_n": 4e4}' \
+    sidewall-shear-coupling sidewall_shear_n 4e4
+run_case rim-flexibility@damped '{"name": "rim-flexibility", "hub_stiffness_n_per_m": 3e7}' \
+    rim-flexibility hub_stiffness_n_per_m 3e7
+run_case tread-rotary-inertia@damped \
+    '{"name": "tread-rotary-inertia", "tread_shear_stiffness_n": 2e4}' \
+    tread-rotary-inertia tread_shear_stiffness_n 2e4
+run_case tangential-stiffness@damped \
+    '{"name": "tangential-stiffness", "tangential_stiffness_n_per_m2": 2e6}' \
+    tangential-stiffness tangential_stiffness_n_per_m2 2e6
+run_case nonuniformity@damped '{"name": "nonuniformity", "nonuniformity_amplitude": 0.1}' \
+    nonuniformity nonuniformity_amplitude 0.1
 finish
