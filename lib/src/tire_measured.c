@@ -402,7 +402,8 @@ static double tread_mac(const ema_mode_set *set, const ema_mode *a, const ema_mo
     for (size_t j = 0; j < set->n_dof; j++) {
         const ema_point *pt = ema_mode_set_point(set, set->dof_node[j]);
         int dir = set->dof_dir[j];
-        if (!pt || strcmp(pt->part, "tread") != 0 || (dir != EMA_DIR_RADIAL && dir != -EMA_DIR_RADIAL))
+        if (!pt || strcmp(pt->part, "tread") != 0 ||
+            (dir != EMA_DIR_RADIAL && dir != -EMA_DIR_RADIAL))
             continue;
         ab += conj(a->shape[j]) * b->shape[j];
         aa += creal(a->shape[j] * conj(a->shape[j]));

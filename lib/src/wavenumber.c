@@ -241,6 +241,7 @@ typedef struct {
     size_t channel;
     size_t index;          /* position in the channel's LSFD result */
     double amplitude;      /* norm of its residues over the ring (all FRFs) */
+    int leak;              /* taken for leakage of a stronger mode of another harmonic */
 } wpole;
 
 static int cmp_wpole(const void *a, const void *b)
@@ -384,20 +385,22 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
     }
     /* Leakage: a mode far weaker than a mode of another harmonic at the same pole. */
     if (wc.leak_ratio > 0) {
-        size_t kept = 0;
         for (size_t r = 0; r < n_wp; r++) {
             double complex lr = ema_modal_unwindow(wp[r].lambda, set->exp_window_tau_s);
-            int leak = 0;
-            for (size_t q = 0; q < n_wp && !leak; q++) {
-                if (wp[q].channel == wp[r].channel || !(wp[r].amplitude < wc.leak_ratio * wp[q].amplitude))
+            wp[r].leak = 0;
+            for (size_t q = 0; q < n_wp && !wp[r].leak; q++) {
+                if (wp[q].channel == wp[r].channel ||
+                    !(wp[r].amplitude < wc.leak_ratio * wp[q].amplitude))
                     continue;
                 double complex lq = ema_modal_unwindow(wp[q].lambda, set->exp_window_tau_s);
                 double zr = -creal(lr) / cabs(lr), zq = -creal(lq) / cabs(lq);
-                leak = fabs(cabs(lr) / cabs(lq) - 1) <= 0.005 && fabs(zr - zq) <= 0.2 * zq;
+                wp[r].leak = fabs(cabs(lr) / cabs(lq) - 1) <= 0.005 && fabs(zr - zq) <= 0.2 * zq;
             }
-            if (!leak)
-                wp[kept++] = wp[r];
         }
+        size_t kept = 0;
+        for (size_t r = 0; r < n_wp; r++)
+            if (!wp[r].leak)
+                wp[kept++] = wp[r];
         n_wp = kept;
     }
     qsort(wp, n_wp, sizeof *wp, cmp_wpole);
