@@ -200,6 +200,12 @@ static void split_refuses(void **state)
     assert_int_equal(ema_wavenumber_split_create(s, &w, &err), EMA_EINVAL);
     assert_non_null(strstr(err.detail, "complete"));
     s->n_frf++;
+    /* one pair twice, another missing: as many FRFs as a complete grid */
+    int keep_ref = s->ref_node[3];
+    s->ref_node[3] = s->ref_node[1];
+    assert_int_equal(ema_wavenumber_split_create(s, &w, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "twice"));
+    s->ref_node[3] = keep_ref;
     /* no points table */
     size_t np = s->n_points;
     s->n_points = 0;

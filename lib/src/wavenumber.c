@@ -76,7 +76,7 @@ static int is_ring(const ema_frf_set *set, const int *node, size_t n, double *an
     int ok = 1;
     for (size_t k = 0; k < n && ok; k++) {
         const ema_point *p = ema_frf_set_point(set, node[k]);
-        if (!p || isnan(p->angle_deg)) {
+        if (!p || !isfinite(p->angle_deg) || fabs(p->angle_deg) > 1e6) {
             snprintf(msg, cap, "node %d has no angle in the points table", node[k]);
             ok = 0;
             break;
@@ -168,10 +168,15 @@ ema_status ema_wavenumber_split_create(const ema_frf_set *set, ema_wavenumber_sp
     s->ref_angle_rad = theta0;
     for (size_t f = 0; f < nfix; f++) {
         const ema_point *p = ema_frf_set_point(set, fixn[f]);
-        if (p && !isnan(p->angle_deg)) {
+        if (p && isfinite(p->angle_deg) && fabs(p->angle_deg) <= 1e6) {
             s->ref_angle_rad = p->angle_deg * (TWO_PI / 360.0);
             break;
         }
+    }
+    unsigned char *seen = ema_calloc(N * nfix, 1);
+    if (!seen) {
+        st = ema_fail(err, EMA_ENOMEM, "wavenumber split: out of memory");
+        goto done;
     }
     for (size_t i = 0; i < nf; i++) {
         int an = ring_ref ? set->ref_node[i] : set->resp_node[i];
@@ -183,8 +188,17 @@ ema_status ema_wavenumber_split_create(const ema_frf_set *set, ema_wavenumber_sp
             k++;
         while (fixn[f] != bn || fixd[f] != bd)
             f++;
+        if (seen[f + k * nfix]++) {
+            free(seen);
+            st = ema_fail(err, EMA_EINVAL,
+                          "FRF %zu: response %d and reference %d twice: a wavenumber split needs "
+                          "a complete responses x references grid, each pair once",
+                          i + 1, set->resp_node[i], set->ref_node[i]);
+            goto done;
+        }
         s->frf_index[f + k * nfix] = i;
     }
+    free(seen);
     /* Channels: cos n = 0 .. N/2, then sin n = 1 .. (N-1)/2. */
     double e_max = 0;
     for (size_t c = 0; c < N; c++) {
