@@ -31,7 +31,7 @@ static void usage(FILE *out)
             "                        automatic selection\n"
             "      --stab FILE       stabilization diagram over the summed |H|, .svg or .png\n"
             "      --stab-csv FILE   stabilization diagram data: order,frequency_hz,damping_ratio,\n"
-            "                        class,mac_prev\n"
+            "                        class,mac_prev (--wavenumber: also wavenumber,pattern)\n"
             "      --uff55 FILE      also write the modes as UFF datasets 55\n"
             "      --campaign FILE   take the point geometry from an ema-campaign-1 file\n"
             "      --no-residuals    fit no lower/upper residuals in LSFD\n"

@@ -192,6 +192,7 @@ ema_status ema_diag_push_order(ema_diag_builder *b, const ema_frf_set *set,
         p->damping_ratio = -creal(lt) / cabs(lt);
         p->cls = EMA_POLE_NEW;
         p->mac_prev = NAN;
+        p->harmonic = 0;
         if (d->vec_len) {
             double complex *dst = d->vectors + d->n_poles * d->vec_len;
             if (vec)
@@ -327,15 +328,22 @@ ema_status ema_stab_write_csv(const ema_stab_diagram *d, const char *path, ema_e
     ema_status st = ema_outfile_open(&of, path, err);
     if (st)
         return st;
-    fprintf(of.fp, "order,frequency_hz,damping_ratio,class,mac_prev\n");
+    int harm = 0;
+    for (size_t i = 0; i < d->n_poles && !harm; i++)
+        harm = d->poles[i].harmonic != 0;
+    fprintf(of.fp, "order,frequency_hz,damping_ratio,class,mac_prev%s\n",
+            harm ? ",wavenumber,pattern" : "");
     for (size_t i = 0; i < d->n_poles; i++) {
         const ema_pole *p = &d->poles[i];
-        if (isnan(p->mac_prev))
-            fprintf(of.fp, "%d,%.9g,%.9g,%s,\n", p->order, p->frequency_hz, p->damping_ratio,
-                    ema_pole_class_name(p->cls));
-        else
-            fprintf(of.fp, "%d,%.9g,%.9g,%s,%.6f\n", p->order, p->frequency_hz,
-                    p->damping_ratio, ema_pole_class_name(p->cls), p->mac_prev);
+        fprintf(of.fp, "%d,%.9g,%.9g,%s,", p->order, p->frequency_hz, p->damping_ratio,
+                ema_pole_class_name(p->cls));
+        if (!isnan(p->mac_prev))
+            fprintf(of.fp, "%.6f", p->mac_prev);
+        if (harm && p->harmonic)
+            fprintf(of.fp, ",%d,%s", abs(p->harmonic) - 1, p->harmonic > 0 ? "cos" : "sin");
+        else if (harm)
+            fprintf(of.fp, ",,");
+        fprintf(of.fp, "\n");
     }
     return ema_outfile_commit(&of, err);
 }

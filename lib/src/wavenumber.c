@@ -264,9 +264,10 @@ static int cmp_wpole(const void *a, const void *b)
     return (x->f > y->f) - (x->f < y->f);
 }
 
-/* Append the poles of src to the diagram dst (created on the first call). */
+/* Append the poles of src, found in channel ch, to the diagram dst (created on the first
+ * call). */
 static ema_status diagram_append(ema_stab_diagram **dst, const ema_stab_diagram *src,
-                                 ema_error *err)
+                                 const ema_wavenumber_channel *ch, ema_error *err)
 {
     ema_stab_diagram *d = *dst;
     if (!d) {
@@ -285,6 +286,8 @@ static ema_status diagram_append(ema_stab_diagram **dst, const ema_stab_diagram 
     if (!p)
         return ema_fail(err, EMA_ENOMEM, "diagram: out of memory");
     memcpy(p + d->n_poles, src->poles, src->n_poles * sizeof *p);
+    for (size_t i = 0; i < src->n_poles; i++)
+        p[d->n_poles + i].harmonic = ch->sine ? -(ch->n + 1) : ch->n + 1;
     d->poles = p;
     d->n_poles += src->n_poles;
     if (src->order_max > d->order_max)
@@ -356,7 +359,7 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
             d = NULL;
             continue;
         }
-        if (st || (diagram && (st = diagram_append(&all, d, err))))
+        if (st || (diagram && (st = diagram_append(&all, d, ch, err))))
             goto done;
         ema_stab_diagram_free(d);
         d = NULL;

@@ -103,7 +103,7 @@ ok "leaving modes out raises the error" '
         2>"$T/err.txt" &&
     "$ema" frf "$T/ring/campaign.json" -o "$T/ring-frf.uff" -q 2>"$T/err.txt" &&
     "$ema" modes "$T/ring-frf.uff" --wavenumber --campaign "$T/ring/campaign.json" \
-        --band 40:310 -o "$T/ring-modes.json" -q 2>"$T/err.txt"
+        --band 40:310 -o "$T/ring-modes.json" --stab-csv "$T/ring-stab.csv" -q 2>"$T/err.txt"
 rc=$?
 ok "modes per wavenumber on a ring of 6 points" '[ $rc -eq 0 ] && [ -s "$T/ring-modes.json" ]'
 ring_check() {
@@ -124,6 +124,9 @@ sys.exit(bad)
 EOF
 }
 ok "the ring's modes with their wavenumbers" 'ring_check'
+ok "--stab-csv of the ring: every pole with its harmonic (n 0..3, cos or sin)" \
+    'head -1 "$T/ring-stab.csv" | grep -qx "order,frequency_hz,damping_ratio,class,mac_prev,wavenumber,pattern" &&
+     awk -F, "NR > 1 && !(\$6 >= 0 && \$6 <= 3 && (\$7 == \"cos\" || \$7 == \"sin\")) { bad = 1 } END { exit bad || NR < 2 }" "$T/ring-stab.csv"'
 
 # Usage errors: exit 2
 usage() { "$ema" modes "$@" >/dev/null 2>"$T/err.txt"; [ $? -eq 2 ]; }

@@ -80,6 +80,8 @@ typedef struct ema_pole {
                                 Im > 0. This is the pole LSFD fits the measured FRFs with. */
     int cls;                 /* ema_pole_class against the previous order */
     double mac_prev;         /* MAC with the matched pole of the previous order, NaN if none */
+    int harmonic;            /* 0, or from ema_wavenumber_modes(): 1 + n for the harmonic
+                                cos(n theta), -(1 + n) for sin(n theta) */
 } ema_pole;
 
 /* Stabilization diagram: the physical poles of every order. Plain data; owns its arrays;
@@ -141,7 +143,8 @@ EMA_API int ema_plscf_default_order_max(const ema_frf_set *set, const ema_modal_
 EMA_API void ema_stab_classify(ema_stab_diagram *d, const ema_modal_config *cfg);
 
 /* Write the diagram as CSV: header "order,frequency_hz,damping_ratio,class,mac_prev", one row
- * per pole, class one of new, freq, freq+damp, stable. Atomic. Returns EMA_OK or EMA_EIO. */
+ * per pole, class one of new, freq, freq+damp, stable; when a pole carries a harmonic, two more
+ * columns "wavenumber,pattern" (n, cos or sin). Atomic. Returns EMA_OK or EMA_EIO. */
 EMA_API ema_status ema_stab_write_csv(const ema_stab_diagram *d, const char *path,
                                       ema_error *err);
 
