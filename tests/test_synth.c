@@ -77,10 +77,61 @@ static void refuses_unscaled_and_missing_dofs(void **state)
     ema_frf_set_free(ref);
 }
 
+/* Residuals with the modes fixed: accelerance FRFs of the model plus known lower and upper
+ * residual terms per FRF (lower/(i w)^2 + upper in receptance, times (i w)^2); from the modes'
+ * synthesis without residuals the fit gives the terms back, and the synthesis with them the
+ * FRFs. The model includes two modes 0.02 % apart with different shapes, for which a refit
+ * of residues with the same poles (what --fit-residuals did before) is ill-conditioned. */
+static void residuals_with_modes_fixed(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    m.n_modes = 7;
+    m.f_hz[6] = m.f_hz[4] * 1.0002;
+    m.zeta[6] = m.zeta[4];
+    for (size_t j = 0; j < m.n_resp; j++)
+        m.phi[6][j] = (j % 2 ? 0.3 : -0.3) * m.phi[4][(j + 1) % m.n_resp];
+    ema_frf_set *ref = tm_make(&m, 20, 0.5, 600, EMA_FRF_ACCELERANCE, 0, 0, 1);
+    double lower[TM_MAX_DOF * 4], upper[TM_MAX_DOF * 4];
+    for (size_t i = 0; i < ref->n_frf; i++) {
+        double l = 2e-3 * (double)(i + 1) * (i % 2 ? -1 : 1), u = 3e-8 * (double)(i + 2);
+        for (size_t k = 0; k < ref->n_freq; k++) {
+            double complex iw = I * 2 * M_PI * ema_frf_set_freq(ref, k);
+            ref->h[k + i * ref->n_freq] += iw * iw * (l / (iw * iw) + u);
+        }
+        lower[i] = l, upper[i] = u;
+    }
+    ema_mode_set *ms = model_modes(&m);
+    ema_frf_set *syn = NULL, *full = NULL;
+    assert_int_equal(ema_synth_frf(ms, NULL, ref, NULL, NULL, &syn, NULL), EMA_OK);
+    double lo[TM_MAX_DOF * 4], up[TM_MAX_DOF * 4];
+    assert_int_equal(ema_synth_fit_residuals(ref, syn, NULL, lo, up, NULL), EMA_OK);
+    for (size_t i = 0; i < ref->n_frf; i++) {
+        assert_close(lo[i], lower[i], 1e-8, 0);
+        assert_close(up[i], upper[i], 1e-8, 0);
+    }
+    assert_int_equal(ema_synth_frf(ms, NULL, ref, lo, up, &full, NULL), EMA_OK);
+    for (size_t i = 0; i < ref->n_frf; i++) {
+        double l2, frac;
+        assert_int_equal(ema_synth_error(ref, full, i, NULL, &l2, &frac, NULL), EMA_OK);
+        assert_true(l2 < 1e-9);
+    }
+    /* a set of another length is refused */
+    ema_error err;
+    ref->n_frf--;
+    assert_int_equal(ema_synth_fit_residuals(ref, syn, NULL, lo, up, &err), EMA_EDIM);
+    ref->n_frf++;
+    ema_frf_set_free(full);
+    ema_frf_set_free(syn);
+    ema_mode_set_free(ms);
+    ema_frf_set_free(ref);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(reproduces_the_model),
+        cmocka_unit_test(residuals_with_modes_fixed),
         cmocka_unit_test(refuses_unscaled_and_missing_dofs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -88,8 +88,7 @@ int cmd_synth(int argc, char **argv)
     ema_error_clear(&err);
     ema_mode_set *ms = NULL;
     ema_frf_set *meas = NULL, *syn = NULL;
-    ema_lsfd_result *fit = NULL;
-    double complex *lam = NULL;
+    double *lower = NULL, *upper = NULL;
     int *use = NULL, rc = EXIT_RUNTIME;
     if (ema_modes_read(mpath, &ms, &err) || ema_uff_read_frf_set(fpath, &meas, &err))
         goto fail;
@@ -98,9 +97,11 @@ int cmd_synth(int argc, char **argv)
         goto done;
     }
     use = calloc(ms->n_modes, sizeof *use);
-    lam = calloc(ms->n_modes, sizeof *lam);
-    if (!use || !lam)
+    if (!use) {
+        err.status = EMA_ENOMEM;
+        snprintf(err.detail, sizeof err.detail, "out of memory");
         goto fail;
+    }
     for (size_t r = 0; r < ms->n_modes; r++)
         use[r] = 1;
     if (list && parse_modes(list, use, ms->n_modes)) {
@@ -112,28 +113,31 @@ int cmd_synth(int argc, char **argv)
         band[0] = ms->band_hz[0];
         band[1] = ms->band_hz[1];
     }
-    if (fit_res) {
-        /* Residuals with the modes fixed: fit the residues and residuals of the used poles,
-         * keep only the residuals. */
-        size_t n = 0;
-        for (size_t r = 0; r < ms->n_modes; r++) {
-            if (!use[r])
-                continue;
-            double wn = 2 * M_PI * ms->modes[r].frequency_hz, z = ms->modes[r].damping_ratio;
-            lam[n] = -z * wn + I * wn * sqrt(1 - z * z);
-            if (meas->exp_window_tau_s > 0)
-                lam[n] -= 1.0 / meas->exp_window_tau_s;
-            n++;
-        }
-        if (ema_lsfd_fit(meas, band, lam, n, 1, &fit, &err))
-            goto fail;
-    }
-    if (ema_synth_frf(ms, use, meas, fit ? fit->lower : NULL, fit ? fit->upper : NULL, &syn,
-                      &err)) {
+    if (ema_synth_frf(ms, use, meas, NULL, NULL, &syn, &err)) {
         char buf[sizeof err.detail];
         snprintf(buf, sizeof buf, "%s: %s", mpath, err.detail);
         memcpy(err.detail, buf, sizeof buf);
         goto fail;
+    }
+    if (fit_res) {
+        /* Residuals with the modes fixed: least squares on the misfit of the modal synthesis. */
+        lower = calloc(meas->n_frf, sizeof *lower);
+        upper = calloc(meas->n_frf, sizeof *upper);
+        if (!lower || !upper) {
+            err.status = EMA_ENOMEM;
+            snprintf(err.detail, sizeof err.detail, "out of memory");
+            goto fail;
+        }
+        if (ema_synth_fit_residuals(meas, syn, band, lower, upper, &err)) {
+            char buf[sizeof err.detail];
+            snprintf(buf, sizeof buf, "%s: %s", fpath, err.detail);
+            memcpy(err.detail, buf, sizeof buf);
+            goto fail;
+        }
+        ema_frf_set_free(syn);
+        syn = NULL;
+        if (ema_synth_frf(ms, use, meas, lower, upper, &syn, &err))
+            goto fail;
     }
     if (!quiet)
         printf("%-5s %-8s %-8s %10s %9s %8s\n", "frf", "response", "reference", "error_pct",
@@ -162,8 +166,8 @@ fail:
     rc = cli_fail(CMD, &err);
 done:
     free(use);
-    free(lam);
-    ema_lsfd_result_free(fit);
+    free(lower);
+    free(upper);
     ema_frf_set_free(syn);
     ema_frf_set_free(meas);
     ema_mode_set_free(ms);

@@ -128,3 +128,46 @@ ema_status ema_synth_error(const ema_frf_set *m, const ema_frf_set *s, size_t fr
     *frac = s2 > 0 ? creal(ms * conj(ms)) / (m2 * s2) : 0;
     return EMA_OK;
 }
+
+ema_status ema_synth_fit_residuals(const ema_frf_set *m, const ema_frf_set *s,
+                                   const double *band_hz, double *lower, double *upper,
+                                   ema_error *err)
+{
+    if (m->n_freq != s->n_freq || m->n_frf != s->n_frf || m->type != s->type ||
+        fabs(m->f0_hz - s->f0_hz) > 1e-9 * m->df_hz || fabs(m->df_hz - s->df_hz) > 1e-12 * m->df_hz)
+        return ema_fail(err, EMA_EDIM, "residuals: synthesised and measured FRFs differ in "
+                        "axis, count or type");
+    size_t k0, n;
+    ema_status st = ema_modal_band_lines(m, band_hz, 2, &k0, &n, err);
+    if (st)
+        return st;
+    const int q = ema_modal_q(m->type);
+    for (size_t i = 0; i < m->n_frf; i++) {
+        /* least squares of the two real unknowns on the complex misfit:
+         * d(w) = g(w) (L / (i w)^2 + U), g = (i w)^q */
+        double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
+        for (size_t k = k0; k < k0 + n; k++) {
+            double w = TWO_PI * ema_frf_set_freq(m, k);
+            double complex iw = I * w, g = 1;
+            for (int e = 0; e < q; e++)
+                g *= iw;
+            double complex cl = g / (iw * iw), cu = g;
+            double complex d = m->h[k + i * m->n_freq] - s->h[k + i * s->n_freq];
+            a11 += creal(cl * conj(cl));
+            a22 += creal(cu * conj(cu));
+            a12 += creal(cl * conj(cu));
+            b1 += creal(d * conj(cl));
+            b2 += creal(d * conj(cu));
+        }
+        /* scaled 2 x 2 solve (the columns differ by w^-2 in size) */
+        double s1 = sqrt(a11), s2 = sqrt(a22);
+        double c12 = a12 / (s1 * s2), det = 1 - c12 * c12;
+        if (!(s1 > 0 && s2 > 0) || !(det > 1e-12))
+            return ema_fail(err, EMA_ESINGULAR, "residuals: FRF %zu: the band does not tell the "
+                            "lower from the upper residual", i + 1);
+        double y1 = b1 / s1, y2 = b2 / s2;
+        lower[i] = (y1 - c12 * y2) / det / s1;
+        upper[i] = (y2 - c12 * y1) / det / s2;
+    }
+    return EMA_OK;
+}

@@ -240,6 +240,16 @@ EMA_API ema_status ema_synth_frf(const ema_mode_set *modes, const int *use,
                                  const ema_frf_set *tmpl, const double *lower,
                                  const double *upper, ema_frf_set **out, ema_error *err);
 
+/* Lower and upper residuals that, added to FRFs synthesised from modes without residuals,
+ * fit the measured ones best over band_hz (NULL or {0,0}: all lines but 0 Hz): per FRF, the
+ * least-squares lower/(i w)^2 + upper (receptance, times (i w)^q as in ema_lsfd_result) on the
+ * misfit measured - synthesised, the modes left as they are. m, s: same axis, count and type.
+ * lower, upper: n_frf entries each, caller-owned. Returns EMA_OK, EMA_EDIM, EMA_EINVAL (band),
+ * EMA_ESINGULAR (a band too narrow to tell the two apart). */
+EMA_API ema_status ema_synth_fit_residuals(const ema_frf_set *m, const ema_frf_set *s,
+                                           const double *band_hz, double *lower, double *upper,
+                                           ema_error *err);
+
 /* Fit error of a synthesised FRF against a measured one over the lines of band_hz (NULL: all).
  * rel_l2: ||S - M|| / ||M|| (multiply by 100 for %); frac: |M^H S|^2 / (M^H M S^H S).
  * Returns EMA_OK, EMA_EDIM (axes differ), EMA_EINVAL (index or band out of range, M = 0). */
