@@ -30,6 +30,14 @@ int cli_fail(const char *cmd, const ema_error *err)
     return EXIT_RUNTIME;
 }
 
+void cli_prefix_error(ema_error *err, const char *file)
+{
+    char buf[sizeof err->detail];
+    snprintf(buf, sizeof buf, "%s: %s", file,
+             err->detail[0] ? err->detail : ema_strerror(err->status));
+    memcpy(err->detail, buf, sizeof buf);
+}
+
 int cli_usage(const char *cmd, const char *fmt, ...)
 {
     va_list ap;

@@ -24,6 +24,9 @@ void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(prin
 /* Print "ema <cmd>: <detail of err>" (or the status text if the detail is empty); returns 1. */
 int cli_fail(const char *cmd, const ema_error *err);
 
+/* Put "file: " in front of the detail of err (its status text when the detail is empty). */
+void cli_prefix_error(ema_error *err, const char *file);
+
 /* Usage error: "ema <cmd>: <msg>" and "Try 'ema <cmd> --help'."; returns EXIT_USAGE. */
 int cli_usage(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 

@@ -116,14 +116,6 @@ static ema_status draw_stab(const char *path, const ema_stab_diagram *d, const e
     return st;
 }
 
-/* Put "file: " in front of the detail of err. */
-static void prefix(ema_error *err, const char *file)
-{
-    char buf[sizeof err->detail];
-    snprintf(buf, sizeof buf, "%s: %s", file, err->detail[0] ? err->detail : ema_strerror(err->status));
-    memcpy(err->detail, buf, sizeof buf);
-}
-
 int cmd_modes(int argc, char **argv)
 {
     static const struct option opts[] = {
@@ -264,7 +256,7 @@ int cmd_modes(int argc, char **argv)
     if (progress)
         cli_progress_done();
     if (pst) {
-        prefix(&err, in);
+        cli_prefix_error(&err, in);
         goto fail;
     }
     if (!wavenumber) {
@@ -276,17 +268,17 @@ int cmd_modes(int argc, char **argv)
                 goto fail;
             }
             if (ema_stab_pick(d, sel, (size_t)n_sel, lam, &err)) {
-                prefix(&err, in);
+                cli_prefix_error(&err, in);
                 goto fail;
             }
             n = (size_t)n_sel;
         } else if (ema_stab_select(d, NULL, &lam, &n, &err)) {
-            prefix(&err, in);
+            cli_prefix_error(&err, in);
             goto fail;
         }
         if (ema_lsfd_fit(set, cfg.band_hz, lam, n, residuals, &fit, &err) ||
             ema_modal_modes(set, fit, method, &ms, &err)) {
-            prefix(&err, in);
+            cli_prefix_error(&err, in);
             goto fail;
         }
     }

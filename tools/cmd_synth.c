@@ -114,9 +114,7 @@ int cmd_synth(int argc, char **argv)
         band[1] = ms->band_hz[1];
     }
     if (ema_synth_frf(ms, use, meas, NULL, NULL, &syn, &err)) {
-        char buf[sizeof err.detail];
-        snprintf(buf, sizeof buf, "%s: %s", mpath, err.detail);
-        memcpy(err.detail, buf, sizeof buf);
+        cli_prefix_error(&err, mpath);
         goto fail;
     }
     if (fit_res) {
@@ -129,9 +127,7 @@ int cmd_synth(int argc, char **argv)
             goto fail;
         }
         if (ema_synth_fit_residuals(meas, syn, band, lower, upper, &err)) {
-            char buf[sizeof err.detail];
-            snprintf(buf, sizeof buf, "%s: %s", fpath, err.detail);
-            memcpy(err.detail, buf, sizeof buf);
+            cli_prefix_error(&err, fpath);
             goto fail;
         }
         ema_frf_set_free(syn);
