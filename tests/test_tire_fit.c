@@ -607,6 +607,41 @@ static void test_classify_model_modes(void **state)
     ema_mode_set_free(s);
 }
 
+/* The modes of full (the FD model of 102 segments) seen at every third segment: 34 tread and 34
+ * sidewall points, the model's frequencies, damping and shapes, indices 1..; extra modes more
+ * at the end, zeroed, for the caller to fill. */
+static ema_mode_set *at_every_third_segment(const ema_mode_set *full, size_t extra)
+{
+    size_t keep[68], nk = 0;
+    for (size_t j = 0; j < full->n_dof; j++) {
+        int node = full->dof_node[j];
+        int seg = node >= EMA_TIRE_SIDEWALL_NODE0 ? node - EMA_TIRE_SIDEWALL_NODE0
+                                                  : node - EMA_TIRE_TREAD_NODE0;
+        if (seg % 3 == 0) {
+            assert_true(nk < 68);
+            keep[nk++] = j;
+        }
+    }
+    assert_int_equal(nk, 68);
+    ema_mode_set *s;
+    assert_int_equal(ema_mode_set_alloc(&s, full->n_modes + extra, nk, NULL), EMA_OK);
+    assert_int_equal(ema_mode_set_set_points(s, full->points, full->n_points, NULL), EMA_OK);
+    for (size_t j = 0; j < nk; j++) {
+        s->dof_node[j] = full->dof_node[keep[j]];
+        s->dof_dir[j] = full->dof_dir[keep[j]];
+    }
+    for (size_t k = 0; k < s->n_modes; k++) {
+        s->modes[k].index = (int)k + 1;
+        if (k >= full->n_modes)
+            continue;
+        s->modes[k].frequency_hz = full->modes[k].frequency_hz;
+        s->modes[k].damping_ratio = full->modes[k].damping_ratio;
+        for (size_t j = 0; j < nk; j++)
+            s->modes[k].shape[j] = full->modes[k].shape[keep[j]];
+    }
+    return s;
+}
+
 /* Folded wavenumbers: the FD model of 102 segments (wavenumbers 0..20) seen at every third
  * segment, 34 tread and 34 sidewall points. On 34 points n = 18..20 have the patterns of
  * 16..14; ema_tire_modes_classify gives every mode the model's own family and n back, both
@@ -618,31 +653,10 @@ static void test_classify_folded(void **state)
     ema_tire_params_default(&p);
     ema_mode_set *full;
     assert_int_equal(ema_tire_modes(&p, 102, EMA_TIRE_SOLVER_DFT, 20, &full, NULL), EMA_OK);
-    size_t keep[68], nk = 0;
-    for (size_t j = 0; j < full->n_dof; j++) {
-        int node = full->dof_node[j];
-        int seg = node >= EMA_TIRE_SIDEWALL_NODE0 ? node - EMA_TIRE_SIDEWALL_NODE0
-                                                  : node - EMA_TIRE_TREAD_NODE0;
-        if (seg % 3 == 0)
-            keep[nk++] = j;
-    }
-    assert_int_equal(nk, 68);
-    ema_mode_set *s;
-    assert_int_equal(ema_mode_set_alloc(&s, full->n_modes, nk, NULL), EMA_OK);
-    assert_int_equal(ema_mode_set_set_points(s, full->points, full->n_points, NULL), EMA_OK);
-    for (size_t j = 0; j < nk; j++) {
-        s->dof_node[j] = full->dof_node[keep[j]];
-        s->dof_dir[j] = full->dof_dir[keep[j]];
-    }
+    ema_mode_set *s = at_every_third_segment(full, 0);
     int folded = 0;
-    for (size_t k = 0; k < s->n_modes; k++) {
-        s->modes[k].index = (int)k + 1;
-        s->modes[k].frequency_hz = full->modes[k].frequency_hz;
-        s->modes[k].damping_ratio = full->modes[k].damping_ratio;
-        for (size_t j = 0; j < nk; j++)
-            s->modes[k].shape[j] = full->modes[k].shape[keep[j]];
+    for (size_t k = 0; k < full->n_modes; k++)
         folded += full->modes[k].n > 17;
-    }
     assert_true(folded >= 12); /* both families, n = 18..20, doublets */
     size_t n_ok = ema_tire_modes_classify(s);
     size_t want = 0;
@@ -674,22 +688,7 @@ static void test_classify_order(void **state)
     ema_tire_params_default(&p);
     ema_mode_set *full;
     assert_int_equal(ema_tire_modes(&p, 102, EMA_TIRE_SOLVER_DFT, 12, &full, NULL), EMA_OK);
-    size_t keep[68], nk = 0;
-    for (size_t j = 0; j < full->n_dof; j++) {
-        int node = full->dof_node[j];
-        int seg = node >= EMA_TIRE_SIDEWALL_NODE0 ? node - EMA_TIRE_SIDEWALL_NODE0
-                                                  : node - EMA_TIRE_TREAD_NODE0;
-        if (seg % 3 == 0)
-            keep[nk++] = j;
-    }
-    const size_t nm = full->n_modes + 2;
-    ema_mode_set *s;
-    assert_int_equal(ema_mode_set_alloc(&s, nm, nk, NULL), EMA_OK);
-    assert_int_equal(ema_mode_set_set_points(s, full->points, full->n_points, NULL), EMA_OK);
-    for (size_t j = 0; j < nk; j++) {
-        s->dof_node[j] = full->dof_node[keep[j]];
-        s->dof_dir[j] = full->dof_dir[keep[j]];
-    }
+    ema_mode_set *s = at_every_third_segment(full, 2);
     size_t src[2] = {SIZE_MAX, SIZE_MAX};
     for (size_t k = 0; k < full->n_modes; k++) {
         const ema_mode *m = &full->modes[k];
@@ -699,17 +698,14 @@ static void test_classify_order(void **state)
             src[1] = k;
     }
     assert_true(src[0] != SIZE_MAX && src[1] != SIZE_MAX);
-    for (size_t k = 0; k < nm; k++) {
-        size_t from = k < full->n_modes ? k : src[k - full->n_modes];
-        ema_mode *d = &s->modes[k];
-        d->index = (int)k + 1;
-        d->frequency_hz = k < full->n_modes ? full->modes[k].frequency_hz
-                                            : (k == full->n_modes ? 171.0 : 120.0);
+    for (size_t e = 0; e < 2; e++) {
+        ema_mode *d = &s->modes[full->n_modes + e];
+        d->frequency_hz = e == 0 ? 171.0 : 120.0;
         d->damping_ratio = 0.02;
-        for (size_t j = 0; j < nk; j++) {
-            double complex v = full->modes[from].shape[keep[j]];
+        for (size_t j = 0; j < s->n_dof; j++) {
+            double complex v = s->modes[src[e]].shape[j];
             int side = s->dof_node[j] >= EMA_TIRE_SIDEWALL_NODE0;
-            d->shape[j] = k == full->n_modes && side ? -v : v;
+            d->shape[j] = e == 0 && side ? -v : v;
         }
     }
     ema_tire_modes_classify(s);

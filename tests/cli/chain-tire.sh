@@ -84,10 +84,14 @@ families() {
         awk '{ v = $2; gsub(/"/, "", v) } /frequency_hz/ { f = v } /damping_ratio/ { z = v }
              /family/ { fam = v } /"n"/ { print f, z, fam, v }'
 }
-compare_full() {
+# match_families FOUND.json FTOL ZTOL MIN_CLOSE: every identified mode within FTOL (relative)
+# of its nearest model mode, and its damping within ZTOL (0: not checked); the model modes
+# same-direction n <= 9 and opposite-direction n >= 5 found within 0.1 % and 5 %; at least
+# MIN_CLOSE of opposite-direction n = 0..4 found so. The families found are listed.
+match_families() {
     families "$tmp/full/truth.json" >"$tmp/full/truth.txt"
-    pairs "$tmp/full/modes.json" >"$tmp/full/found.txt"
-    awk -v found="$tmp/full/found.txt" '
+    pairs "$1" >"$tmp/full/found.txt"
+    awk -v found="$tmp/full/found.txt" -v ftol="$2" -v ztol="$3" -v min_close="$4" '
         BEGIN { while ((getline line < found) > 0) { split(line, a, " "); nf++; ff[nf] = a[1]; fz[nf] = a[2] } }
         { nt++; tf[nt] = $1; tz[nt] = $2; fam[nt] = $3; wn[nt] = $4 }
         END {
@@ -98,42 +102,8 @@ compare_full() {
                     if (!best || (ff[i] - tf[j])^2 < (ff[i] - tf[best])^2) best = j
                 ef = (ff[i] - tf[best]) / tf[best]; ez = (fz[i] - tz[best]) / tz[best]
                 printf "found %.3f Hz %.4f  model %s n=%d %.3f Hz %.4f  (%+.3f %%, %+.1f %%)\n", ff[i], fz[i], fam[best], wn[best], tf[best], tz[best], 100 * ef, 100 * ez
-                if (ef > 0.002 || ef < -0.002 || ez > 0.05 || ez < -0.05) bad = 1
-                if (ef < 0.001 && ef > -0.001 && ez < 0.05 && ez > -0.05) hit[best] = 1
-            }
-            for (j = 1; j <= nt; j++) {
-                if (hit[j]) list[fam[j]] = list[fam[j]] " " wn[j]
-                need = (fam[j] == "same-direction" && wn[j] <= 9) || (fam[j] == "opposite-direction" && wn[j] >= 5)
-                if (need && !hit[j]) { printf "model mode %s n=%d %.3f Hz not found within 0.1 %%\n", fam[j], wn[j], tf[j]; bad = 1 }
-            }
-            for (f in list) printf "%s: n =%s\n", f, list[f]
-            exit bad
-        }' "$tmp/full/truth.txt"
-}
-check "full campaign: identified modes are the model's; families resolved" compare_full
-sed 's/^/# /' "$tmp/out.$n"
-
-# pLSCF on the same FRFs with its defaults: the 34 hammer points are the matrix dimension, in
-# which modes of different wavenumber have orthogonal participation vectors, orders 2..12.
-# Every identified mode lies within 0.3 % of a model mode; same-direction n = 0..9 and
-# opposite-direction n = 5..11 are found within 0.1 % (damping 5 %), and at least two of the
-# opposite-direction n = 0..4 (188-193 Hz, less than 0.5 % apart, which LSCE does not separate).
-check "full campaign: modes by pLSCF" "$ema" modes "$tmp/full/frf.uff" --method plscf \
-    -o "$tmp/full/modes-plscf.json" -q
-compare_plscf() {
-    pairs "$tmp/full/modes-plscf.json" >"$tmp/full/found-plscf.txt"
-    awk -v found="$tmp/full/found-plscf.txt" '
-        BEGIN { while ((getline line < found) > 0) { split(line, a, " "); nf++; ff[nf] = a[1]; fz[nf] = a[2] } }
-        { nt++; tf[nt] = $1; tz[nt] = $2; fam[nt] = $3; wn[nt] = $4 }
-        END {
-            bad = 0
-            for (i = 1; i <= nf; i++) {
-                best = 0
-                for (j = 1; j <= nt; j++)
-                    if (!best || (ff[i] - tf[j])^2 < (ff[i] - tf[best])^2) best = j
-                ef = (ff[i] - tf[best]) / tf[best]; ez = (fz[i] - tz[best]) / tz[best]
-                printf "found %.3f Hz %.4f  model %s n=%d %.3f Hz %.4f  (%+.3f %%, %+.1f %%)\n", ff[i], fz[i], fam[best], wn[best], tf[best], tz[best], 100 * ef, 100 * ez
-                if (ef > 0.003 || ef < -0.003) bad = 1
+                if (ef > ftol || ef < -ftol) bad = 1
+                if (ztol > 0 && (ez > ztol || ez < -ztol)) bad = 1
                 if (ef < 0.001 && ef > -0.001 && ez < 0.05 && ez > -0.05) hit[best] = 1
             }
             close_found = 0
@@ -144,10 +114,22 @@ compare_plscf() {
                 if (need && !hit[j]) { printf "model mode %s n=%d %.3f Hz not found within 0.1 %%\n", fam[j], wn[j], tf[j]; bad = 1 }
             }
             for (f in list) printf "%s: n =%s\n", f, list[f]
-            if (close_found < 2) { printf "only %d of opposite-direction n = 0..4 found\n", close_found; bad = 1 }
+            if (close_found < min_close) { printf "only %d of opposite-direction n = 0..4 found\n", close_found; bad = 1 }
             exit bad
         }' "$tmp/full/truth.txt"
 }
+compare_full() { match_families "$tmp/full/modes.json" 0.002 0.05 0; }
+check "full campaign: identified modes are the model's; families resolved" compare_full
+sed 's/^/# /' "$tmp/out.$n"
+
+# pLSCF on the same FRFs with its defaults: the 34 hammer points are the matrix dimension, in
+# which modes of different wavenumber have orthogonal participation vectors, orders 2..12.
+# Every identified mode lies within 0.3 % of a model mode; same-direction n = 0..9 and
+# opposite-direction n = 5..11 are found within 0.1 % (damping 5 %), and at least two of the
+# opposite-direction n = 0..4 (188-193 Hz, less than 0.5 % apart, which LSCE does not separate).
+check "full campaign: modes by pLSCF" "$ema" modes "$tmp/full/frf.uff" --method plscf \
+    -o "$tmp/full/modes-plscf.json" -q
+compare_plscf() { match_families "$tmp/full/modes-plscf.json" 0.003 0 2; }
 check "full campaign: pLSCF separates close opposite-direction modes" compare_plscf
 sed 's/^/# /' "$tmp/out.$n"
 # Per circumferential wavenumber (ema modes --wavenumber: the 34 hammer points split into
