@@ -616,6 +616,18 @@ static void json_num_td(FILE *fp, json_t *o, const char *key, const char *f)
     td_num(fp, f, json_is_number(v) ? json_number_value(v) : NAN);
 }
 
+/* The fit figures of a diagnosis candidate (or the baseline) as the rest of a table row. */
+static void fit_cells(FILE *fp, json_t *o)
+{
+    json_num_td(fp, o, "n_params", "%.0f");
+    json_num_td(fp, o, "rms_error_pct", "%.4g");
+    json_num_td(fp, o, "max_error_pct", "%.4g");
+    json_num_td(fp, o, "aicc", "%.4g");
+    json_num_td(fp, o, "bic", "%.4g");
+    json_num_td(fp, o, "cv_rms_error_pct", "%.4g");
+    fputs("</tr>\n", fp);
+}
+
 static ema_status sec_diagnosis(FILE *fp, const char *dir, ema_error *err)
 {
     fputs("<h2 id=\"diagnosis\">Diagnosis</h2>\n", fp);
@@ -656,26 +668,14 @@ static ema_status sec_diagnosis(FILE *fp, const char *dir, ema_error *err)
     }
     if (base && !base_listed) {
         fputs("<tr><td class=\"l\">baseline</td>", fp);
-        json_num_td(fp, base, "n_params", "%.0f");
-        json_num_td(fp, base, "rms_error_pct", "%.4g");
-        json_num_td(fp, base, "max_error_pct", "%.4g");
-        json_num_td(fp, base, "aicc", "%.4g");
-        json_num_td(fp, base, "bic", "%.4g");
-        json_num_td(fp, base, "cv_rms_error_pct", "%.4g");
-        fputs("</tr>\n", fp);
+        fit_cells(fp, base);
     }
     for (size_t i = 0; i < json_array_size(cands); i++) {
         json_t *o = json_array_get(cands, i);
         fputs("<tr><td class=\"l\">", fp);
         esc(fp, json_string_value(json_object_get(o, "name")));
         fputs("</td>", fp);
-        json_num_td(fp, o, "n_params", "%.0f");
-        json_num_td(fp, o, "rms_error_pct", "%.4g");
-        json_num_td(fp, o, "max_error_pct", "%.4g");
-        json_num_td(fp, o, "aicc", "%.4g");
-        json_num_td(fp, o, "bic", "%.4g");
-        json_num_td(fp, o, "cv_rms_error_pct", "%.4g");
-        fputs("</tr>\n", fp);
+        fit_cells(fp, o);
     }
     fputs("</table>\n", fp);
     json_t *nn = json_object_get(root, "best_extension_not_named");
