@@ -1,13 +1,15 @@
-# Every library module is one file in src/; a module is built as soon as its file exists.
-lib_modules = ['status', 'util', 'json', 'campaign', 'recording', 'hits', 'window', 'frf', 'frfset',
-  'uff', 'uff_write', 'modes', 'lsce', 'lsfd', 'stab', 'plscf', 'wavenumber', 'synth', 'mac', 'tire', 'tire_fd', 'tire_effects', 'tire_fit', 'tire_measured',
-  'simulate', 'diagnose', 'plot', 'report', 'report_plot', 'report_page']
-lib_sources = []
-foreach m : lib_modules
-  if fs.exists('src' / m + '.c')
-    lib_sources += files('src' / m + '.c')
-  endif
-endforeach
+# Every library module is one file in src/. The list is the library: a missing file is a build
+# error, not a silently missing feature.
+lib_sources = files(
+  'src/status.c', 'src/util.c', 'src/json.c',
+  'src/campaign.c', 'src/recording.c', 'src/hits.c', 'src/window.c', 'src/frf.c', 'src/frfset.c',
+  'src/uff.c', 'src/uff_write.c',
+  'src/modes.c', 'src/lsce.c', 'src/lsfd.c', 'src/stab.c', 'src/plscf.c', 'src/wavenumber.c',
+  'src/synth.c', 'src/mac.c',
+  # the tire model: parameters (tire.c), then its solvers (tire_effects.c, tire_fd.c)
+  'src/tire.c', 'src/tire_effects.c', 'src/tire_fd.c', 'src/tire_fit.c', 'src/tire_measured.c',
+  'src/simulate.c', 'src/diagnose.c',
+  'src/plot.c', 'src/report.c', 'src/report_plot.c', 'src/report_page.c')
 
 lib_deps = [m_dep, thread_dep, fftw_dep, lapacke_dep, lapack_dep, sndfile_dep, jansson_dep]
 lib_c_args = ['-DEMA_VERSION_STRING="' + meson.project_version() + '"']

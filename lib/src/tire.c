@@ -1,13 +1,17 @@
-/* The in-plane rigid-elastic-coupled tire model: parameters, the ema-tire-1 file and the
- * closed-form modes of the continuous model (docs/tire-model.md). */
+/* The in-plane tire model, parameter layer: the parameters and their ranges, the extensions'
+ * names, fields and identified parameters, the damping law, and the ema-tire-1 file
+ * (docs/tire-model.md). No solver lives here: the closed form, the per-harmonic problems, the
+ * finite-difference paths and the transfer functions are in tire_effects.c and tire_fd.c, which
+ * build on this file (tire_private.h). */
 #include <math.h>
 #include <stdio.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "ema/tire.h"
 #include "internal.h"
 #include "json_util.h"
-#include "tire_effects_private.h"
+#include "ema/tire_effects.h"
 
 /* Reference values for the GL073A ADVANCE 16.00R20 at 790 kPa (docs/tire-model.md, "Default
  * parameters"): geometry from the tire's data, R and the tension from the belt geometry, the
@@ -88,40 +92,262 @@ ema_status ema_tire_params_check(const ema_tire_params *p, ema_error *err)
 }
 
 
-/* Eigenvalues l[0] <= l[1] (rad^2/s^2) of [k11, -k1; -k1, k1 + k2] - l diag(m_t, m_s).
- * The product of the roots is det K / (m_t m_s): the lower root comes from it, free of the
- * cancellation of the quadratic formula. */
-static void roots_2x2(double k11, double k1, double k22, double mt, double ms, double l[2])
+/* ---- extensions: names, fields, the identified parameter, the "effect" object ---- */
+
+static const char *const effect_names[EMA_TIRE_EFFECT_COUNT] = {
+    "baseline",        "sidewall-distributed-mass", "sidewall-shear-coupling",
+    "rim-flexibility", "tread-rotary-inertia",      "tangential-stiffness",
+    "nonuniformity",   "sensor-mass"};
+
+const char *ema_tire_effect_name(ema_tire_effect e)
 {
-    double a = k11 / mt, d = k22 / ms;
-    double c2 = k1 * k1 / (mt * ms);
-    double half_sum = 0.5 * (a + d);
-    double disc = sqrt(0.25 * (a - d) * (a - d) + c2);
-    l[1] = half_sum + disc;
-    double det = a * d - c2;
-    l[0] = l[1] > 0 ? det / l[1] : 0.0;
+    return (int)e >= 0 && e < EMA_TIRE_EFFECT_COUNT ? effect_names[e] : "?";
 }
 
-ema_status ema_tire_continuous(const ema_tire_params *p, int n, double f_hz[2], double ratio[2],
-                               ema_error *err)
+int ema_tire_effect_parse(const char *name, ema_tire_effect *e)
 {
-    ema_status st = ema_tire_params_check(p, err);
-    if (st != EMA_OK)
-        return st;
-    if (n < 0)
-        return ema_fail(err, EMA_EINVAL, "wavenumber n = %d: expected >= 0", n);
-    double kappa = (double)n / p->belt_radius_m;
-    double k2 = kappa * kappa;
-    double k11 = p->bending_stiffness_n_m2 * k2 * k2 + p->tension_n * k2 + p->k1_n_per_m2;
-    double k22 = p->k1_n_per_m2 + p->k2_n_per_m2;
-    double l[2];
-    roots_2x2(k11, p->k1_n_per_m2, k22, p->tread_mass_kg_per_m, p->sidewall_mass_kg_per_m, l);
-    for (int i = 0; i < 2; i++) {
-        f_hz[i] = sqrt(fmax(l[i], 0.0)) / (2.0 * M_PI);
-        if (ratio)
-            ratio[i] = p->k1_n_per_m2 / (k22 - l[i] * p->sidewall_mass_kg_per_m);
+    if (!name)
+        return -1;
+    if (strcmp(name, "none") == 0) {
+        *e = EMA_TIRE_EFFECT_NONE;
+        return 0;
+    }
+    for (int i = 0; i < EMA_TIRE_EFFECT_COUNT; i++)
+        if (strcmp(name, effect_names[i]) == 0) {
+            *e = (ema_tire_effect)i;
+            return 0;
+        }
+    return -1;
+}
+
+void ema_tire_effect_defaults(ema_tire_params *p)
+{
+    p->sidewall_chain_masses = 5;
+    p->sidewall_mass_spread = 1.0;
+    p->sidewall_shear_n = 2e4;
+    p->rim_mass_kg = 60.0;
+    p->hub_stiffness_n_per_m = 3e7;
+    p->tread_gyration_radius_m = 0.015;
+    p->tread_shear_stiffness_n = 5e4;
+    p->membrane_stiffness_n = 5e7;
+    p->tangential_stiffness_n_per_m2 = 1e6;
+    p->nonuniformity_amplitude = 0.05;
+    p->nonuniformity_order = 2;
+    p->sensor_mass_kg = 0.5;
+}
+
+int ema_tire_effect_symmetric(ema_tire_effect e)
+{
+    return e != EMA_TIRE_EFFECT_NONUNIFORMITY && e != EMA_TIRE_EFFECT_SENSOR_MASS;
+}
+
+int ema_tire_effect_rim_moves(const ema_tire_params *p)
+{
+    return p && p->effect == EMA_TIRE_EFFECT_RIM_FLEXIBILITY;
+}
+
+/* ---- the fields of each effect ---- */
+
+typedef struct {
+    ema_tire_effect effect;
+    const char *key;
+    size_t offset;
+    int is_int;
+    double lo, hi; /* valid range */
+    int lo_open, hi_open;
+} field_info;
+
+#define FD_(e, f, isint, lo, hi, lo_open, hi_open)                                                 \
+    {e, #f, offsetof(ema_tire_params, f), isint, lo, hi, lo_open, hi_open}
+static const field_info fields[] = {
+    FD_(EMA_TIRE_EFFECT_SIDEWALL_DISTRIBUTED_MASS, sidewall_chain_masses, 1, 3, 15, 0, 0),
+    FD_(EMA_TIRE_EFFECT_SIDEWALL_DISTRIBUTED_MASS, sidewall_mass_spread, 0, 0, 1, 1, 0),
+    FD_(EMA_TIRE_EFFECT_SIDEWALL_SHEAR, sidewall_shear_n, 0, 0, INFINITY, 0, 1),
+    FD_(EMA_TIRE_EFFECT_RIM_FLEXIBILITY, rim_mass_kg, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_RIM_FLEXIBILITY, hub_stiffness_n_per_m, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TREAD_ROTARY_INERTIA, tread_gyration_radius_m, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TREAD_ROTARY_INERTIA, tread_shear_stiffness_n, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TANGENTIAL, membrane_stiffness_n, 0, 0, INFINITY, 1, 1),
+    FD_(EMA_TIRE_EFFECT_TANGENTIAL, tangential_stiffness_n_per_m2, 0, 0, INFINITY, 0, 1),
+    FD_(EMA_TIRE_EFFECT_NONUNIFORMITY, nonuniformity_amplitude, 0, 0, 1, 0, 1),
+    FD_(EMA_TIRE_EFFECT_NONUNIFORMITY, nonuniformity_order, 1, 1, EMA_TIRE_MAX_N, 0, 0),
+    FD_(EMA_TIRE_EFFECT_SENSOR_MASS, sensor_mass_kg, 0, 0, INFINITY, 0, 1),
+};
+#undef FD_
+#define N_FIELDS (sizeof fields / sizeof fields[0])
+
+static double field_value(const ema_tire_params *p, const field_info *f)
+{
+    const char *base = (const char *)p + f->offset;
+    if (f->is_int) {
+        int v;
+        memcpy(&v, base, sizeof v);
+        return v;
+    }
+    double v;
+    memcpy(&v, base, sizeof v);
+    return v;
+}
+
+static void field_store(ema_tire_params *p, const field_info *f, double v)
+{
+    char *base = (char *)p + f->offset;
+    if (f->is_int) {
+        int i = (int)v;
+        memcpy(base, &i, sizeof i);
+    } else {
+        memcpy(base, &v, sizeof v);
+    }
+}
+
+ema_status ema_tire_effect_check(const ema_tire_params *p, ema_error *err)
+{
+    if ((int)p->effect < 0 || p->effect >= EMA_TIRE_EFFECT_COUNT)
+        return ema_fail(err, EMA_EINVAL, "effect = %d: expected one of baseline, "
+                        "sidewall-distributed-mass, sidewall-shear-coupling, rim-flexibility, "
+                        "tread-rotary-inertia, tangential-stiffness, nonuniformity, sensor-mass",
+                        (int)p->effect);
+    for (size_t k = 0; k < N_FIELDS; k++) {
+        const field_info *f = &fields[k];
+        if (f->effect != p->effect)
+            continue;
+        double v = field_value(p, f);
+        int ok = isfinite(v) && (f->lo_open ? v > f->lo : v >= f->lo) &&
+                 (f->hi_open ? v < f->hi : v <= f->hi);
+        if (ok && f->offset == offsetof(ema_tire_params, sidewall_chain_masses))
+            ok = ((int)v % 2) == 1;
+        if (!ok)
+            return ema_fail(err, EMA_EINVAL, "%s = %g: expected %s%s%g, %g%s%s", f->key, v,
+                            f->is_int ? "an integer in " : "a number in ", f->lo_open ? "(" : "[",
+                            f->lo, f->hi, f->hi_open ? ")" : "]",
+                            f->offset == offsetof(ema_tire_params, sidewall_chain_masses)
+                                ? ", odd"
+                                : "");
     }
     return EMA_OK;
+}
+
+static const ema_tire_effect_param_info pinfo[EMA_TIRE_EFFECT_COUNT] = {
+    {NULL, NULL, 0, 0},
+    {"sidewall_mass_spread", "mu", 0.01, 1.0},
+    {"sidewall_shear_n", "G_s", 1e2, 1e7},
+    {"hub_stiffness_n_per_m", "k_hub", 1e5, 1e10},
+    {"tread_shear_stiffness_n", "kappa_GA", 1e3, 1e8},
+    {"tangential_stiffness_n_per_m2", "k_t", 1e3, 1e8},
+    {"nonuniformity_amplitude", "a", 1e-3, 0.5},
+    {"sensor_mass_kg", "m_a", 1e-3, 20.0},
+};
+
+const ema_tire_effect_param_info *ema_tire_effect_param(ema_tire_effect e)
+{
+    if ((int)e <= 0 || e >= EMA_TIRE_EFFECT_COUNT)
+        return NULL;
+    return &pinfo[e];
+}
+
+static const field_info *param_field(ema_tire_effect e)
+{
+    const ema_tire_effect_param_info *pi = ema_tire_effect_param(e);
+    if (!pi)
+        return NULL;
+    for (size_t k = 0; k < N_FIELDS; k++)
+        if (fields[k].effect == e && strcmp(fields[k].key, pi->key) == 0)
+            return &fields[k];
+    return NULL;
+}
+
+double ema_tire_effect_param_get(const ema_tire_params *p)
+{
+    const field_info *f = param_field(p->effect);
+    return f ? field_value(p, f) : NAN;
+}
+
+void ema_tire_effect_param_set(ema_tire_params *p, double value)
+{
+    const field_info *f = param_field(p->effect);
+    if (f)
+        field_store(p, f, value);
+}
+
+/* ---- ema-tire-1 "effect" object ---- */
+
+static ema_status effect_json_read(const json_t *root, ema_tire_params *p, ema_error *err)
+{
+    json_t *o = json_object_get(root, "effect");
+    if (!o)
+        return EMA_OK;
+    if (!json_is_object(o))
+        return ema_fail(err, EMA_EFORMAT, "effect: expected an object {\"name\": ..., ...}");
+    const char *name;
+    ema_status st = ema_json_get_string(o, "effect", "name", &name, err);
+    if (st)
+        return st;
+    ema_tire_effect e;
+    if (ema_tire_effect_parse(name, &e))
+        return ema_fail(err, EMA_EFORMAT, "effect.name: \"%s\": expected baseline, "
+                        "sidewall-distributed-mass, sidewall-shear-coupling, rim-flexibility, "
+                        "tread-rotary-inertia, tangential-stiffness, nonuniformity or "
+                        "sensor-mass", name);
+    for (size_t k = 0; k < N_FIELDS; k++) {
+        const field_info *f = &fields[k];
+        if (f->effect != e)
+            continue;
+        double v;
+        int present = 0;
+        if ((st = ema_json_opt_number(o, "effect", f->key, &v, &present, err)))
+            return st;
+        if (!present)
+            continue;
+        if (f->is_int && (v != floor(v) || fabs(v) > 1e6))
+            return ema_fail(err, EMA_EFORMAT, "effect.%s: %g: expected an integer", f->key, v);
+        field_store(p, f, v);
+    }
+    p->effect = e;
+    return EMA_OK;
+}
+
+static json_t *effect_json(const ema_tire_params *p, int *oom)
+{
+    *oom = 0;
+    if (p->effect == EMA_TIRE_EFFECT_NONE)
+        return NULL;
+    json_t *o = json_object();
+    int bad = !o || json_object_set_new(o, "name", json_string(ema_tire_effect_name(p->effect)));
+    for (size_t k = 0; k < N_FIELDS && !bad; k++) {
+        const field_info *f = &fields[k];
+        if (f->effect != p->effect)
+            continue;
+        double v = field_value(p, f);
+        bad |= json_object_set_new(o, f->key, f->is_int ? json_integer((json_int_t)v)
+                                                        : json_real(v));
+    }
+    if (bad) {
+        json_decref(o);
+        *oom = 1;
+        return NULL;
+    }
+    return o;
+}
+
+/* ---- damping ---- */
+
+double ema_tire_damping_ratio(const ema_tire_params *p, int family, int n, double f_hz)
+{
+    double w = 2.0 * M_PI * f_hz;
+    switch (p->damping) {
+    case EMA_TIRE_DAMPING_RAYLEIGH:
+        return (w > 0 ? p->alpha_per_s / (2.0 * w) : 0.0) + 0.5 * p->beta_s * w;
+    case EMA_TIRE_DAMPING_STIFFNESS:
+        return 0.5 * p->beta_s * w;
+    case EMA_TIRE_DAMPING_MODAL:
+    default:
+        if (n >= 0 && n <= EMA_TIRE_MAX_N) {
+            double z = family ? p->zeta_opposite[n] : p->zeta_same[n];
+            if (z >= 0)
+                return z;
+        }
+        return p->zeta0;
+    }
 }
 
 /* ---- ema-tire-1 ---- */
@@ -204,7 +430,7 @@ static ema_status parse(const json_t *root, ema_tire_params *p, ema_error *err)
             (st = read_table(d, "zeta_opposite", p->zeta_opposite, err)))
             return st;
     }
-    return ema_tire_effect_json_read(root, p, err);
+    return effect_json_read(root, p, err);
 }
 
 ema_status ema_tire_params_read(const char *path, ema_tire_params *p, ema_error *err)
@@ -283,7 +509,7 @@ ema_status ema_tire_params_write(const char *path, const ema_tire_params *p, ema
             bad |= set_new(d, "zeta_opposite", to);
         bad |= json_object_set(root, "damping", d);
         int oom;
-        json_t *eff = ema_tire_effect_json(p, &oom);
+        json_t *eff = effect_json(p, &oom);
         bad |= oom;
         if (eff)
             bad |= set_new(root, "effect", eff);

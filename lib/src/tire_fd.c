@@ -1,6 +1,7 @@
-/* The finite-difference tire model: assembly, the dense and the DFT (block-circulant) eigen
- * paths, damping, and transfer functions by modal superposition or a direct solve
- * (docs/tire-model.md). */
+/* The in-plane tire model, solver layer: the closed form of the continuous model, the
+ * finite-difference model (assembly, the dense and the DFT (block-circulant) eigen paths) and
+ * transfer functions by modal superposition or a direct solve (docs/tire-model.md). Extended
+ * models are solved by tire_effects.c; parameters and the file are in tire.c. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -12,7 +13,7 @@
 #include "ema/tire_effects.h"
 #include "fftw_private.h"
 #include "internal.h"
-#include "tire_effects_private.h"
+#include "tire_private.h"
 
 static const char *const family_names[2] = {"same-direction", "opposite-direction"};
 
@@ -48,6 +49,46 @@ static double l_to_hz(double l)
 {
     return sqrt(fmax(l, 0.0)) / (2.0 * M_PI);
 }
+
+/* ---- continuous model: closed form per wavenumber ---- */
+
+/* Eigenvalues l[0] <= l[1] (rad^2/s^2) of [k11, -k1; -k1, k1 + k2] - l diag(m_t, m_s).
+ * The product of the roots is det K / (m_t m_s): the lower root comes from it, free of the
+ * cancellation of the quadratic formula. */
+static void roots_2x2_l(double k11, double k1, double k22, double mt, double ms, double l[2])
+{
+    double a = k11 / mt, d = k22 / ms;
+    double c2 = k1 * k1 / (mt * ms);
+    double half_sum = 0.5 * (a + d);
+    double disc = sqrt(0.25 * (a - d) * (a - d) + c2);
+    l[1] = half_sum + disc;
+    double det = a * d - c2;
+    l[0] = l[1] > 0 ? det / l[1] : 0.0;
+}
+
+ema_status ema_tire_continuous(const ema_tire_params *p, int n, double f_hz[2], double ratio[2],
+                               ema_error *err)
+{
+    ema_status st = ema_tire_params_check(p, err);
+    if (st != EMA_OK)
+        return st;
+    if (n < 0)
+        return ema_fail(err, EMA_EINVAL, "wavenumber n = %d: expected >= 0", n);
+    double kappa = (double)n / p->belt_radius_m;
+    double k2 = kappa * kappa;
+    double k11 = p->bending_stiffness_n_m2 * k2 * k2 + p->tension_n * k2 + p->k1_n_per_m2;
+    double k22 = p->k1_n_per_m2 + p->k2_n_per_m2;
+    double l[2];
+    roots_2x2_l(k11, p->k1_n_per_m2, k22, p->tread_mass_kg_per_m, p->sidewall_mass_kg_per_m, l);
+    for (int i = 0; i < 2; i++) {
+        f_hz[i] = sqrt(fmax(l[i], 0.0)) / (2.0 * M_PI);
+        if (ratio)
+            ratio[i] = p->k1_n_per_m2 / (k22 - l[i] * p->sidewall_mass_kg_per_m);
+    }
+    return EMA_OK;
+}
+
+/* ---- finite differences: the stencil symbols per harmonic ---- */
 
 ema_status ema_tire_fd_harmonic(const ema_tire_params *p, int n_segments, int n, double f_hz[2],
                                 double ratio[2], ema_error *err)
@@ -85,25 +126,6 @@ ema_status ema_tire_fd_spectrum(const ema_tire_params *p, int n_segments, double
         f_opposite_hz[n] = l_to_hz(l[1]);
     }
     return EMA_OK;
-}
-
-double ema_tire_damping_ratio(const ema_tire_params *p, int family, int n, double f_hz)
-{
-    double w = 2.0 * M_PI * f_hz;
-    switch (p->damping) {
-    case EMA_TIRE_DAMPING_RAYLEIGH:
-        return (w > 0 ? p->alpha_per_s / (2.0 * w) : 0.0) + 0.5 * p->beta_s * w;
-    case EMA_TIRE_DAMPING_STIFFNESS:
-        return 0.5 * p->beta_s * w;
-    case EMA_TIRE_DAMPING_MODAL:
-    default:
-        if (n >= 0 && n <= EMA_TIRE_MAX_N) {
-            double z = family ? p->zeta_opposite[n] : p->zeta_same[n];
-            if (z >= 0)
-                return z;
-        }
-        return p->zeta0;
-    }
 }
 
 /* ---- the model ---- */
