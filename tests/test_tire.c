@@ -235,35 +235,89 @@ static void test_families_and_nodes(void **state)
     }
 }
 
-/* The defaults reproduce the measured GL073A families (tests/data/tire) within 6 %. */
-static void test_defaults_against_measured(void **state)
+/* Where the defaults come from (docs/tire-model.md, "Default parameters"): the tension is
+ * p b_belt R with b_belt = 0.330 m, the tread mass 79.8 kg over 2 pi R, and the other five are the
+ * least-squares fit of the closed form's ratios to the 18 measured modes with m_t the scale. The
+ * last claim is checked by fitting again with another code path (the identification of
+ * ema/tire_fit.h, started far from the defaults): it must land on the defaults to their four
+ * digits. */
+static void test_defaults_provenance(void **state)
 {
     (void)state;
+    ema_tire_params d;
+    ema_tire_params_default(&d);
+    assert_close(d.tension_n, d.pressure_pa * 0.330 * d.belt_radius_m, 0, 0.5);
+    assert_close(d.tread_mass_kg_per_m, 79.8 / (2.0 * M_PI * d.belt_radius_m), 2e-3, 0);
     char path[512];
-    FILE *fp = fopen(ema_test_data(path, sizeof path, "tire/gl073a-measured-modes.csv"), "r");
-    assert_non_null(fp);
-    char line[256];
-    assert_non_null(fgets(line, sizeof line, fp));
+    ema_tire_measured *m;
+    assert_int_equal(ema_tire_measured_read(ema_test_data(path, sizeof path,
+                                                          "tire/gl073a-measured-modes.csv"),
+                                            &m, NULL),
+                     EMA_OK);
+    ema_tire_params start = d;
+    start.bending_stiffness_n_m2 *= 2.3;
+    start.tension_n *= 0.7;
+    start.k1_n_per_m2 *= 1.5;
+    start.k2_n_per_m2 *= 0.6;
+    start.sidewall_mass_kg_per_m *= 1.4;
+    ema_tire_fit_config cfg = ema_tire_fit_config_default();
+    cfg.use_n_min = 0;
+    cfg.use_n_max = EMA_TIRE_MAX_N;
+    cfg.free_mask = EMA_TIRE_FIT_STIFFNESSES | (1u << EMA_TIRE_FIT_MS);
+    ema_tire_fit_result *r;
+    assert_int_equal(ema_tire_fit_identify(m, &start, &cfg, &r, NULL), EMA_OK);
+    assert_int_equal(r->n_used, 18);
+    /* the defaults are rounded to four digits (T is the scale: its digits are p b R's) */
+    assert_close(r->params.bending_stiffness_n_m2, d.bending_stiffness_n_m2, 1e-3, 0);
+    assert_close(r->params.tension_n, d.tension_n, 1e-3, 0);
+    assert_close(r->params.k1_n_per_m2, d.k1_n_per_m2, 1e-3, 0);
+    assert_close(r->params.k2_n_per_m2, d.k2_n_per_m2, 1e-3, 0);
+    assert_close(r->params.sidewall_mass_kg_per_m, d.sidewall_mass_kg_per_m, 1e-3, 0);
+    ema_tire_fit_result_free(r);
+    ema_tire_measured_free(m);
+}
+
+/* Above 1000 segments the sidewall and rim nodes move to the next power of ten, so that no node
+ * number is shared; the per-harmonic paths take any N, the dense path 1000. */
+static void test_large_n(void **state)
+{
+    (void)state;
+    assert_int_equal(ema_tire_sidewall_node0(1000), 1001);
+    assert_int_equal(ema_tire_rim_node(1000), 2001);
+    assert_int_equal(ema_tire_sidewall_node0(1001), 10001);
+    assert_int_equal(ema_tire_sidewall_node0(9999), 10001);
+    assert_int_equal(ema_tire_sidewall_node0(10000), 100001);
+    assert_int_equal(ema_tire_rim_node(2176), 20001);
     ema_tire_params p;
-    ema_tire_params_default(&p);
-    int rows = 0;
-    double sum2 = 0;
-    while (fgets(line, sizeof line, fp)) {
-        int order, n;
-        char fam[32];
-        double f, z;
-        if (sscanf(line, "%d,%31[^,],%d,%lf,%lf", &order, fam, &n, &f, &z) != 5)
-            continue;
-        double fm[2];
-        assert_int_equal(ema_tire_continuous(&p, n, fm, NULL, NULL), EMA_OK);
-        double got = strcmp(fam, "same-direction") == 0 ? fm[0] : fm[1];
-        assert_close(got, f, 0.06, 0);
-        sum2 += pow(got / f - 1, 2);
-        rows++;
+    odd_params(&p);
+    const int Ns[2] = {2176, 20000};
+    for (int t = 0; t < 2; t++) {
+        int N = Ns[t];
+        ema_mode_set *ms;
+        ema_error err;
+        assert_int_equal(ema_tire_modes(&p, N, EMA_TIRE_SOLVER_DFT, 3, &ms, &err), EMA_OK);
+        assert_int_equal(ms->n_modes, 14);
+        assert_int_equal(ms->n_dof, 2 * (size_t)N);
+        assert_int_equal(ms->dof_node[N - 1], N);
+        assert_int_equal(ms->dof_node[N], ema_tire_sidewall_node0(N));
+        for (size_t j = 0; j < ms->n_modes; j++) {
+            const ema_mode *md = &ms->modes[j];
+            double f[2];
+            assert_int_equal(ema_tire_fd_harmonic(&p, N, md->n, f, NULL, NULL), EMA_OK);
+            assert_close(md->frequency_hz,
+                         f[strcmp(md->family, "same-direction") == 0 ? 0 : 1], 1e-12, 0);
+        }
+        ema_mode_set_free(ms);
     }
-    fclose(fp);
-    assert_int_equal(rows, 18);
-    assert_true(sqrt(sum2 / rows) < 0.03);
+    ema_mode_set *ms = NULL;
+    ema_error err;
+    assert_int_equal(ema_tire_modes(&p, 1001, EMA_TIRE_SOLVER_DENSE, 3, &ms, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "dense"));
+    assert_int_equal(ema_tire_max_segments(EMA_TIRE_SOLVER_DFT), EMA_TIRE_MAX_SEGMENTS_DFT);
+    /* a mode set whose shapes would not fit in memory is refused, with the way out named */
+    assert_int_equal(ema_tire_modes(&p, 1000000, EMA_TIRE_SOLVER_DFT, -1, &ms, &err),
+                     EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "fewer wavenumbers"));
 }
 
 /* Single-mode damping values: Rayleigh zeta = alpha/(2w) + beta w/2, and the modal table. */
@@ -434,7 +488,12 @@ static void test_bad_input(void **state)
     assert_non_null(strstr(err.detail, "n_segments"));
     assert_int_equal(ema_tire_modes(&p, 12, EMA_TIRE_SOLVER_DFT, 8, &ms, &err), EMA_EINVAL);
     assert_non_null(strstr(err.detail, "max_wavenumber"));
-    assert_int_equal(ema_tire_modes(&p, 1001, EMA_TIRE_SOLVER_DFT, 3, &ms, &err), EMA_EINVAL);
+    assert_int_equal(ema_tire_modes(&p, 1001, EMA_TIRE_SOLVER_DENSE, 3, &ms, &err), EMA_EINVAL);
+    assert_int_equal(ema_tire_modes(&p, EMA_TIRE_MAX_SEGMENTS_DFT + 1, EMA_TIRE_SOLVER_DFT, 3,
+                                    &ms, &err),
+                     EMA_EINVAL);
+    q = p; q.has_model = 1; q.model_solver = EMA_TIRE_SOLVER_DENSE; q.model_segments = 1001;
+    expect_einval(&q, "model");
     double f[2];
     assert_int_equal(ema_tire_continuous(&p, -1, f, NULL, &err), EMA_EINVAL);
     assert_int_equal(ema_tire_fd_harmonic(&p, 10, 6, f, NULL, &err), EMA_EINVAL);
@@ -486,10 +545,16 @@ static void test_json(void **state)
     p.zeta_same[1] = 0.0192;
     p.zeta_same[8] = 0.0376;
     p.zeta_opposite[10] = 0.0307;
+    p.has_model = 1;
+    p.model_solver = EMA_TIRE_SOLVER_DFT;
+    p.model_segments = 2176;
     snprintf(path, sizeof path, "%s/p.json", tmpdir);
     assert_int_equal(ema_tire_params_write(path, &p, NULL), EMA_OK);
     ema_error err;
     assert_int_equal(ema_tire_params_read(path, &q, &err), EMA_OK);
+    assert_int_equal(q.has_model, 1);
+    assert_int_equal(q.model_solver, EMA_TIRE_SOLVER_DFT);
+    assert_int_equal(q.model_segments, 2176);
     const double *pa[] = {&p.outer_diameter_m, &p.section_width_m, &p.belt_radius_m,
                           &p.pressure_pa, &p.tread_mass_kg_per_m, &p.bending_stiffness_n_m2,
                           &p.tension_n, &p.k1_n_per_m2, &p.sidewall_mass_kg_per_m,
@@ -516,6 +581,7 @@ static void test_json(void **state)
     assert_close(q.belt_radius_m, 0.61, 0, 0);
     assert_close(q.k2_n_per_m2, 4e6, 0, 0);
     assert_close(q.alpha_per_s + q.beta_s + q.zeta0, 0.0, 0, 0);
+    assert_int_equal(q.has_model, 0); /* no model object: not recorded */
     put(path, sizeof path, "bad1.json", "{\"format\": \"ema-tire-1\", \"geometry\": {");
     assert_int_equal(ema_tire_params_read(path, &q, &err), EMA_EFORMAT);
     assert_non_null(strstr(err.detail, "bad1.json"));
@@ -546,10 +612,20 @@ static void test_json(void **state)
     put(path, sizeof path, "bad6.json", buf);
     assert_int_equal(ema_tire_params_read(path, &q, &err), EMA_EFORMAT);
     assert_non_null(strstr(err.detail, "damping.zeta_same[1]"));
+    snprintf(buf, sizeof buf, "%.*s, \"model\": {\"solver\": \"dft\"}}", (int)strlen(txt) - 1,
+             txt);
+    put(path, sizeof path, "bad7.json", buf);
+    assert_int_equal(ema_tire_params_read(path, &q, &err), EMA_EFORMAT);
+    assert_non_null(strstr(err.detail, "model.n_segments"));
+    snprintf(buf, sizeof buf, "%.*s, \"model\": {\"solver\": \"spectral\"}}",
+             (int)strlen(txt) - 1, txt);
+    put(path, sizeof path, "bad8.json", buf);
+    assert_int_equal(ema_tire_params_read(path, &q, &err), EMA_EFORMAT);
+    assert_non_null(strstr(err.detail, "model.solver"));
     assert_int_equal(ema_tire_params_read("/nonexistent/x.json", &q, &err), EMA_EIO);
     const char *names[] = {"p.json", "h.json", "bad1.json", "bad2.json", "bad3.json",
-                           "bad4.json", "bad5.json", "bad6.json"};
-    for (size_t i = 0; i < 8; i++) {
+                           "bad4.json", "bad5.json", "bad6.json", "bad7.json", "bad8.json"};
+    for (size_t i = 0; i < 10; i++) {
         snprintf(path, sizeof path, "%s/%s", tmpdir, names[i]);
         unlink(path);
     }
@@ -564,7 +640,8 @@ int main(void)
         cmocka_unit_test(test_dft_equals_dense),
         cmocka_unit_test(test_mass_normalisation),
         cmocka_unit_test(test_families_and_nodes),
-        cmocka_unit_test(test_defaults_against_measured),
+        cmocka_unit_test(test_defaults_provenance),
+        cmocka_unit_test(test_large_n),
         cmocka_unit_test(test_damping),
         cmocka_unit_test(test_frf_modal_equals_direct),
         cmocka_unit_test(test_frf_static_limit),

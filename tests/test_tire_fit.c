@@ -4,6 +4,8 @@
 #include <complex.h>
 #include <string.h>
 
+#include <jansson.h>
+
 #include "ema_test.h"
 #include "ema/tire_fit.h"
 
@@ -145,6 +147,63 @@ static void test_lm_linear_closed_form(void **state)
     assert_true(isnan(res.std_error[0]));
     /* fewer residuals than parameters */
     assert_int_equal(ema_tire_fit_lm(line_residual, &d, 2, 1, x, &cfg, &res, &err), EMA_EINVAL);
+}
+
+/* The bounded refinement: with the optimum inside the box it is the unbounded one; with the
+ * slope's box excluding it, the slope ends on its bound (flagged, no standard error) and the
+ * intercept is the least-squares one given that slope, with its own standard error. */
+static void test_lm_bounded(void **state)
+{
+    (void)state;
+    line_data d = {12, {0}, {0}};
+    uint64_t rs = 0x2386;
+    for (int i = 0; i < d.m; i++) {
+        d.t[i] = 0.5 + 0.73 * i;
+        d.y[i] = 1.9 - 0.61 * d.t[i] + 0.05 * ema_test_randn(&rs);
+    }
+    ema_tire_fit_lm_config cfg = ema_tire_fit_lm_config_default();
+    ema_tire_fit_lm_result ru, rb;
+    double xu[2] = {10.0, 3.0}, xb[2] = {10.0, 3.0};
+    const double lo_wide[2] = {-100, -100}, hi_wide[2] = {100, 100};
+    assert_int_equal(ema_tire_fit_lm(line_residual, &d, 2, (size_t)d.m, xu, &cfg, &ru, NULL),
+                     EMA_OK);
+    assert_int_equal(ema_tire_fit_lm_bounded(line_residual, &d, 2, (size_t)d.m, xb, lo_wide,
+                                             hi_wide, &cfg, &rb, NULL),
+                     EMA_OK);
+    assert_close(xb[0], xu[0], 1e-8, 1e-10);
+    assert_close(xb[1], xu[1], 1e-8, 1e-10);
+    assert_close(rb.std_error[1], ru.std_error[1], 1e-6, 0);
+    assert_int_equal(rb.at_bound[0] + rb.at_bound[1], 0);
+    /* slope limited to [-0.5, 2]: the truth (-0.61) is outside */
+    const double lo[2] = {-100, -0.5}, hi[2] = {100, 2.0};
+    double x[2] = {10.0, 1.5};
+    assert_int_equal(ema_tire_fit_lm_bounded(line_residual, &d, 2, (size_t)d.m, x, lo, hi, &cfg,
+                                             &rb, NULL),
+                     EMA_OK);
+    double sy = 0, st = 0;
+    for (int i = 0; i < d.m; i++)
+        sy += d.y[i], st += d.t[i];
+    double c0 = (sy + 0.5 * st) / d.m, rss = 0;
+    for (int i = 0; i < d.m; i++)
+        rss += (c0 - 0.5 * d.t[i] - d.y[i]) * (c0 - 0.5 * d.t[i] - d.y[i]);
+    assert_close(x[1], -0.5, 0, 0);
+    assert_close(x[0], c0, 1e-8, 1e-10);
+    assert_int_equal(rb.at_bound[1], 1);
+    assert_int_equal(rb.at_bound[0], 0);
+    assert_true(isnan(rb.std_error[1]));
+    assert_close(rb.std_error[0], sqrt(rss / (d.m - 1) / d.m), 1e-6, 0);
+    /* a start outside the box is brought into it; bad bounds are refused */
+    double xo[2] = {10.0, -7.0};
+    assert_int_equal(ema_tire_fit_lm_bounded(line_residual, &d, 2, (size_t)d.m, xo, lo, hi, &cfg,
+                                             &rb, NULL),
+                     EMA_OK);
+    assert_close(xo[1], -0.5, 0, 0);
+    ema_error err;
+    const double bad[2] = {0, 5};
+    assert_int_equal(ema_tire_fit_lm_bounded(line_residual, &d, 2, (size_t)d.m, xo, bad, lo,
+                                             &cfg, &rb, &err),
+                     EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "bounds"));
 }
 
 /* ---- the tire model ---- */
@@ -595,14 +654,53 @@ static void test_classify_model_modes(void **state)
     ema_tire_measured *m;
     assert_int_equal(ema_tire_measured_from_modes(s, &m, NULL), EMA_OK);
     assert_int_equal(m->n_modes, s->n_modes);
-    /* each classified mode has the frequency of the FD spectrum at its (family, n) */
+    /* each classified mode has the frequency of the FD spectrum at its (family, n); the cos
+     * member of a doublet has its pattern at 0 degrees, the sin member at 90 / n */
     double fs[18], fo[18];
     assert_int_equal(ema_tire_fd_spectrum(&p, 34, fs, fo, NULL), EMA_OK);
+    int n_cos = 0, n_sin = 0;
     for (size_t i = 0; i < m->n_modes; i++) {
         const ema_tire_measured_mode *mm = &m->modes[i];
         assert_close(mm->frequency_hz, mm->family == EMA_TIRE_FAMILY_SAME ? fs[mm->n] : fo[mm->n],
                      1e-9, 0);
+        assert_int_equal(mm->n_tread_points, 34);
+        if (mm->n == 0) {
+            assert_true(isnan(mm->pattern_angle_deg));
+            continue;
+        }
+        double period = 360.0 / mm->n, a = mm->pattern_angle_deg;
+        assert_true(a >= 0 && a < period);
+        double d0 = fmin(a, period - a), d90 = fabs(a - 90.0 / mm->n);
+        assert_true(d0 < 1e-6 || d90 < 1e-6);
+        n_cos += d0 < 1e-6;
+        n_sin += d90 < 1e-6;
     }
+    assert_int_equal(n_cos, 20); /* n = 1..10, both families */
+    assert_int_equal(n_sin, 20);
+    /* the optional per-mode uncertainty of an ema-modes-1 file goes to the mode of that index */
+    char dir[256], path[512];
+    assert_non_null(ema_test_tmpdir(dir, sizeof dir));
+    snprintf(path, sizeof path, "%s/modes.json", dir);
+    assert_int_equal(ema_modes_write(path, s, NULL), EMA_OK);
+    json_t *root = json_load_file(path, 0, NULL);
+    assert_non_null(root);
+    json_object_set_new(json_array_get(json_object_get(root, "modes"), 2),
+                        "frequency_uncertainty_hz", json_real(0.0421));
+    assert_int_equal(json_dump_file(root, path, 0), 0);
+    json_decref(root);
+    ema_tire_measured *mf;
+    assert_int_equal(ema_tire_measured_read(path, &mf, NULL), EMA_OK);
+    int seen = 0;
+    for (size_t i = 0; i < mf->n_modes; i++) {
+        if (mf->modes[i].order == 3)
+            assert_close(mf->modes[i].frequency_uncertainty_hz, 0.0421, 0, 0), seen++;
+        else
+            assert_true(isnan(mf->modes[i].frequency_uncertainty_hz));
+    }
+    assert_int_equal(seen, 1);
+    ema_tire_measured_free(mf);
+    remove(path);
+    remove(dir);
     ema_tire_measured_free(m);
     ema_mode_set_free(s);
 }
@@ -776,6 +874,21 @@ static void test_bad_input(void **state)
     snprintf(path, sizeof path, "%s/missing.csv", dir);
     assert_int_equal(ema_tire_measured_read(path, &m, &err), EMA_EIO);
 
+    /* the optional uncertainty column: read where given, NaN where empty, refused when not a
+     * number > 0 */
+    snprintf(path, sizeof path, "%s/m.csv", dir);
+    write_file(path, "family,sections,frequency_hz,frequency_uncertainty_hz\n"
+                     "same-direction,1,55.576,0.0213\nsame-direction,2,65.951,\n");
+    assert_int_equal(ema_tire_measured_read(path, &m, &err), EMA_OK);
+    assert_close(m->modes[0].frequency_uncertainty_hz, 0.0213, 0, 0);
+    assert_true(isnan(m->modes[1].frequency_uncertainty_hz));
+    assert_int_equal(m->modes[0].n_tread_points, 0);
+    ema_tire_measured_free(m);
+    write_file(path, "family,sections,frequency_hz,frequency_uncertainty_hz\n"
+                     "same-direction,1,55.576,-1\n");
+    assert_int_equal(ema_tire_measured_read(path, &m, &err), EMA_EFORMAT);
+    assert_non_null(strstr(err.detail, "line 2: frequency_uncertainty_hz"));
+
     /* a valid table without any mode in the use range */
     snprintf(path, sizeof path, "%s/m.csv", dir);
     write_file(path, "family,sections,frequency_hz\nsame-direction,1,55.576\n"
@@ -839,6 +952,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ga_known_minima),
         cmocka_unit_test(test_lm_linear_closed_form),
+        cmocka_unit_test(test_lm_bounded),
         cmocka_unit_test(test_recover_known_parameters),
         cmocka_unit_test(test_standard_errors_cover_truth),
         cmocka_unit_test(test_prediction_errors_cover_truth),

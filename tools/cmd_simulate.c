@@ -44,7 +44,10 @@ static void usage(FILE *out)
             "                     second hit (default none)\n"
             "  --overload-in K    recording K's second hit clips at full scale (default none)\n"
             "  --points P         tread points, a divisor of the segments (default 34)\n"
-            "  --segments N       segments of the finite-difference model (default 102)\n"
+            "  --segments N       segments of the finite-difference model (default 102;\n"
+            "                     3..1000000, 1000 for models without rotational symmetry)\n"
+            "  --continuous       the continuous model's closed form per wavenumber (n up to\n"
+            "                     segments / 2) instead of the finite differences\n"
             "  --pulse SHAPE      half-sine (default) or hann\n"
             "  --pulse-ms T       nominal contact time, ms (default 2)\n"
             "  --fs HZ            sample rate, Hz (default 2560)\n"
@@ -79,7 +82,7 @@ static int parse_double(const char *s, double *out)
 int cmd_simulate(int argc, char **argv)
 {
     enum { O_PARAMS = 256, O_SEED, O_SNR, O_HITS, O_DOUBLE, O_OVER, O_POINTS, O_SEGMENTS,
-           O_PULSE, O_PULSE_MS, O_FS, O_NO_RIM, O_HELP, O_EFFECT };
+           O_PULSE, O_PULSE_MS, O_FS, O_NO_RIM, O_HELP, O_EFFECT, O_CONT };
     static const struct option opts[] = {
         {"params", required_argument, NULL, O_PARAMS}, {"output", required_argument, NULL, 'o'},
         {"seed", required_argument, NULL, O_SEED},     {"snr-db", required_argument, NULL, O_SNR},
@@ -92,10 +95,12 @@ int cmd_simulate(int argc, char **argv)
         {"pulse-ms", required_argument, NULL, O_PULSE_MS},
         {"fs", required_argument, NULL, O_FS},         {"no-rim", no_argument, NULL, O_NO_RIM},         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, O_HELP},           {"effect", required_argument, NULL, O_EFFECT},
+        {"continuous", no_argument, NULL, O_CONT},
         {NULL, 0, NULL, 0}};
     const char *params_path = NULL, *out_dir = NULL, *effect = NULL;
     size_t points = 34, segments = 102, v;
     int quiet = 0, no_rim = 0;
+    ema_tire_solver solver = EMA_TIRE_SOLVER_DFT;
     ema_simulate_config cfg;
     ema_simulate_config_default(&cfg);
     optind = 1;
@@ -135,9 +140,9 @@ int cmd_simulate(int argc, char **argv)
                 return cli_usage(cmd, "--points '%s': expected 1..256", optarg);
             break;
         case O_SEGMENTS:
-            if (parse_size(optarg, 3, EMA_TIRE_MAX_SEGMENTS, &segments))
+            if (parse_size(optarg, 3, EMA_TIRE_MAX_SEGMENTS_DFT, &segments))
                 return cli_usage(cmd, "--segments '%s': expected 3..%d", optarg,
-                                 EMA_TIRE_MAX_SEGMENTS);
+                                 EMA_TIRE_MAX_SEGMENTS_DFT);
             break;
         case O_PULSE:
             if (strcmp(optarg, "half-sine") == 0)
@@ -158,6 +163,7 @@ int cmd_simulate(int argc, char **argv)
             break;
         case O_NO_RIM: no_rim = 1; break;
         case O_EFFECT: effect = optarg; break;
+        case O_CONT: solver = EMA_TIRE_SOLVER_CONTINUOUS; break;
         case O_HELP: usage(stdout); return 0;
         default: return cli_usage(cmd, "unknown option");
         }
@@ -185,7 +191,7 @@ int cmd_simulate(int argc, char **argv)
                          "sidewall-shear-coupling, rim-flexibility, tread-rotary-inertia, "
                          "tangential-stiffness, nonuniformity or sensor-mass", effect);
     ema_mode_set *set = NULL;
-    if (ema_tire_modes(&p, (int)segments, EMA_TIRE_SOLVER_DFT, -1, &set, &err)) {
+    if (ema_tire_modes(&p, (int)segments, solver, -1, &set, &err)) {
         cli_error(cmd, "%s: %s", params_path, ema_error_detail(&err));
         return EXIT_RUNTIME;
     }
@@ -231,10 +237,10 @@ int cmd_simulate(int argc, char **argv)
     }
     pts[points] = (ema_point){101, "D", "sidewall", 0.0, EMA_DIR_RADIAL};
     pts[points + 1] = (ema_point){201, "R", "rim", 0.0, EMA_DIR_RADIAL};
-    node[points] = 101, set_node[points] = EMA_TIRE_SIDEWALL_NODE0;
+    node[points] = 101, set_node[points] = ema_tire_sidewall_node0((int)segments);
     node[points + 1] = 201, set_node[points + 1] = 0; /* the rim is fixed */
     if (ema_tire_effect_rim_moves(&p))
-        set_node[points + 1] = EMA_TIRE_RIM_NODE; /* unless it is flexibly mounted */
+        set_node[points + 1] = ema_tire_rim_node((int)segments); /* unless flexibly mounted */
     const int resp[3] = {1, 101, 201};
     ema_simulate_layout layout = {n_pts, pts, no_rim ? 2 : 3, resp, points, exc};
 

@@ -78,9 +78,11 @@ static void usage_predict(FILE *out)
             "Modes of the finite-difference model (N segments, per-harmonic DFT solution by\n"
             "default) or of the continuous model, sorted by frequency; prints a table.\n\n"
             "  --params P.json   ema-tire-1 parameters (default: the GL073A 16.00R20 values)\n"
-            "  --n-segments N    segments around the circumference, 3..1000 (default 100)\n"
+            "  --n-segments N    segments around the circumference (default 100): 3..1000000\n"
+            "                    for the DFT and continuous paths, 3..1000 for --dense\n"
             "  --max-n K         highest wavenumber, <= N/2 (default 10)\n"
             "  --continuous      closed form of the continuous model, sampled at the N nodes\n"
+            "  --dft             per-harmonic solution of the FD model (the default)\n"
             "  --dense           assemble and solve the 2N x 2N eigenproblem (LAPACK dsyevr)\n"
             "  --effect NAME     extension of the model (docs/tire-model.md, Extensions), its\n"
             "                    parameters from the file's effect object or the defaults\n"
@@ -88,7 +90,72 @@ static void usage_predict(FILE *out)
             "  -q, --quiet       no table\n"
             "  -h, --help        this text\n"
             "Shapes are radial displacements, mass-normalised (phi^T M phi = 1, M in kg); tread\n"
-            "segment i is node 1 + i, sidewall mass i node 1001 + i, at 360 i / N degrees.\n");
+            "segment i is node 1 + i, sidewall mass i node 1001 + i (above 1000 segments\n"
+            "10^d + 1 + i, 10^d > N), at 360 i / N degrees.\n"
+            "A parameter file that records the model it was identified with (its \"model\"\n"
+            "object, written by ema tire fit) is predicted with that model unless --n-segments,\n"
+            "--continuous, --dft or --dense say otherwise.\n");
+}
+
+/* One row of the frequency table of the paper's model, from the per-harmonic closed forms. */
+typedef struct {
+    double f_hz;
+    int family, n, members;
+} freq_row;
+
+static int cmp_row(const void *a, const void *b)
+{
+    const freq_row *x = a, *y = b;
+    if (x->f_hz != y->f_hz)
+        return x->f_hz < y->f_hz ? -1 : 1;
+    if (x->n != y->n)
+        return x->n < y->n ? -1 : 1;
+    return x->family - y->family;
+}
+
+/* The table of the paper's model without shapes (any N of the per-harmonic paths). */
+static int print_frequencies(FILE *t, const char *cmd, const char *params,
+                             const ema_tire_params *p, int N, ema_tire_solver solver, int max_n,
+                             const char *origin)
+{
+    freq_row *rows = calloc(2 * (size_t)(max_n + 1), sizeof *rows);
+    if (!rows) {
+        cli_error(cmd, "out of memory");
+        return EXIT_RUNTIME;
+    }
+    ema_error err;
+    size_t k = 0;
+    for (int n = 0; n <= max_n; n++) {
+        double f[2];
+        ema_status st = solver == EMA_TIRE_SOLVER_CONTINUOUS
+                            ? ema_tire_continuous(p, n, f, NULL, &err)
+                            : ema_tire_fd_harmonic(p, N, n, f, NULL, &err);
+        if (st) {
+            free(rows);
+            return model_fail(cmd, params, &err);
+        }
+        for (int fam = 0; fam < 2; fam++)
+            rows[k++] = (freq_row){f[fam], fam, n, (n == 0 || 2 * n == N) ? 1 : 2};
+    }
+    qsort(rows, k, sizeof *rows, cmp_row);
+    size_t n_modes = 0;
+    for (size_t j = 0; j < k; j++)
+        n_modes += (size_t)rows[j].members;
+    fprintf(t, "# %s model, N = %d%s, %zu modes (doublets listed once)\n",
+            solver == EMA_TIRE_SOLVER_CONTINUOUS ? "continuous" : "finite-difference (DFT)", N,
+            origin, n_modes);
+    fprintf(t, "%-5s %-19s %3s %13s %11s\n", "mode", "family", "n", "frequency_hz",
+            "damping_pct");
+    int index = 1;
+    for (size_t j = 0; j < k; j++) {
+        fprintf(t, "%-5d %-19s %3d %13.3f %11.3f\n", index,
+                rows[j].family ? "opposite-direction" : "same-direction", rows[j].n,
+                rows[j].f_hz,
+                100.0 * ema_tire_damping_ratio(p, rows[j].family, rows[j].n, rows[j].f_hz));
+        index += rows[j].members;
+    }
+    free(rows);
+    return 0;
 }
 
 static int cmd_predict(int argc, char **argv)
@@ -99,9 +166,10 @@ static int cmd_predict(int argc, char **argv)
         {"max-n", required_argument, 0, 'k'},  {"continuous", no_argument, 0, 'c'},
         {"dense", no_argument, 0, 'd'},        {"output", required_argument, 0, 'o'},
         {"quiet", no_argument, 0, 'q'},        {"help", no_argument, 0, 'h'},
-        {"effect", required_argument, 0, 'E'}, {0, 0, 0, 0}};
+        {"effect", required_argument, 0, 'E'}, {"dft", no_argument, 0, 'F'},
+        {0, 0, 0, 0}};
     const char *params = NULL, *output = NULL, *effect = NULL;
-    int N = 100, max_n = 10, quiet = 0;
+    int N = 100, max_n = 10, quiet = 0, n_given = 0, solver_given = 0;
     ema_tire_solver solver = EMA_TIRE_SOLVER_DFT;
     int c;
     optind = 1;
@@ -111,13 +179,15 @@ static int cmd_predict(int argc, char **argv)
         case 'N':
             if (parse_int(optarg, &N))
                 return cli_usage(cmd, "--n-segments '%s': expected an integer", optarg);
+            n_given = 1;
             break;
         case 'k':
             if (parse_int(optarg, &max_n))
                 return cli_usage(cmd, "--max-n '%s': expected an integer", optarg);
             break;
-        case 'c': solver = EMA_TIRE_SOLVER_CONTINUOUS; break;
-        case 'd': solver = EMA_TIRE_SOLVER_DENSE; break;
+        case 'c': solver = EMA_TIRE_SOLVER_CONTINUOUS, solver_given = 1; break;
+        case 'F': solver = EMA_TIRE_SOLVER_DFT, solver_given = 1; break;
+        case 'd': solver = EMA_TIRE_SOLVER_DENSE, solver_given = 1; break;
         case 'E': effect = optarg; break;
         case 'o': output = optarg; break;
         case 'q': quiet = 1; break;
@@ -127,14 +197,25 @@ static int cmd_predict(int argc, char **argv)
     }
     if (optind < argc)
         return cli_usage(cmd, "unexpected argument '%s'", argv[optind]);
-    if (N < 3 || N > EMA_TIRE_MAX_SEGMENTS)
-        return cli_usage(cmd, "--n-segments %d: expected 3..%d", N, EMA_TIRE_MAX_SEGMENTS);
-    if (max_n < 0 || max_n > N / 2)
-        return cli_usage(cmd, "--max-n %d: expected 0..N/2 = %d", max_n, N / 2);
     ema_tire_params p;
     int rc = load_params(cmd, params, &p);
     if (rc || (rc = apply_effect(cmd, effect, &p)))
         return rc;
+    /* the model the parameters were identified with, unless the command line says otherwise */
+    char origin[64] = "";
+    if (p.has_model && !n_given && !solver_given) {
+        solver = p.model_solver;
+        if (solver != EMA_TIRE_SOLVER_CONTINUOUS)
+            N = p.model_segments;
+        snprintf(origin, sizeof origin, " (the model of %s)", params ? params : "the file");
+    }
+    if (N < 3 || N > ema_tire_max_segments(solver))
+        return cli_usage(cmd, "--n-segments %d: expected 3..%d for the %s path", N,
+                         ema_tire_max_segments(solver), ema_tire_solver_name(solver));
+    if (max_n < 0 || max_n > N / 2)
+        return cli_usage(cmd, "--max-n %d: expected 0..N/2 = %d", max_n, N / 2);
+    if (!output && p.effect == EMA_TIRE_EFFECT_NONE && solver != EMA_TIRE_SOLVER_DENSE)
+        return quiet ? 0 : print_frequencies(stdout, cmd, params, &p, N, solver, max_n, origin);
     ema_error err;
     ema_mode_set *ms;
     if (ema_tire_modes(&p, N, solver, max_n, &ms, &err) != EMA_OK)
@@ -148,11 +229,11 @@ static int cmd_predict(int argc, char **argv)
     }
     if (!quiet) {
         FILE *t = output && strcmp(output, "-") == 0 ? stderr : stdout;
-        fprintf(t, "# %s model, N = %d, %zu modes (doublets listed once)\n",
+        fprintf(t, "# %s model, N = %d%s, %zu modes (doublets listed once)\n",
                 solver == EMA_TIRE_SOLVER_CONTINUOUS ? "continuous"
                 : solver == EMA_TIRE_SOLVER_DENSE    ? "finite-difference (dense)"
                                                      : "finite-difference (DFT)",
-                N, ms->n_modes);
+                N, origin, ms->n_modes);
         fprintf(t, "%-5s %-19s %3s %13s %11s\n", "mode", "family", "n", "frequency_hz",
                 "damping_pct");
         for (size_t j = 0; j < ms->n_modes; j++) {
@@ -181,7 +262,8 @@ static void usage_frf(FILE *out)
             "the tread: every excitation with every response (tread, or sidewall with\n"
             ":sidewall). Angles in degrees map to the nearest segment.\n\n"
             "  --params P.json   ema-tire-1 parameters (default: the GL073A 16.00R20 values)\n"
-            "  --n-segments N    segments, 3..1000 (default 100)\n"
+            "  --n-segments N    segments (default 100): 3..1000 for --direct and non-uniform\n"
+            "                    models, above for modal superposition as memory allows\n"
             "  --excite LIST     excitation angles on the tread, degrees (repeatable)\n"
             "  --respond LIST    response angles, DEG or DEG:sidewall (repeatable)\n"
             "  --band LO:HI      frequency band, Hz (default 0:400)\n"
@@ -293,8 +375,8 @@ static int cmd_frf_tire(int argc, char **argv)
         return cli_usage(cmd, "--respond is required");
     if (!output)
         return cli_usage(cmd, "-o FRF.uff is required");
-    if (N < 3 || N > EMA_TIRE_MAX_SEGMENTS)
-        return cli_usage(cmd, "--n-segments %d: expected 3..%d", N, EMA_TIRE_MAX_SEGMENTS);
+    if (N < 3 || N > EMA_TIRE_MAX_SEGMENTS_DFT)
+        return cli_usage(cmd, "--n-segments %d: expected 3..%d", N, EMA_TIRE_MAX_SEGMENTS_DFT);
     double nf = floor((hi - lo) / df + 1e-9) + 1.0;
     if (nf > 1e7)
         return cli_usage(cmd, "--band / --df: %.0f lines, expected at most 10^7", nf);

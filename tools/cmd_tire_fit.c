@@ -121,9 +121,10 @@ static void print_table(FILE *out, const ema_tire_measured *meas, const ema_tire
     fprintf(out, "%-4s %-8s %14s %14s %9s\n", "par", "unit", "value", "std_error", "rel_%");
     for (int j = 0; j < r->n_free; j++) {
         int id = r->free_id[j];
-        fprintf(out, "%-4s %-8s %14.6g %14.4g %9.2f\n", ema_tire_fit_param_name(id),
+        fprintf(out, "%-4s %-8s %14.6g %14.4g %9.2f%s\n", ema_tire_fit_param_name(id),
                 ema_tire_fit_param_unit(id), r->value[j], r->std_error[j],
-                100.0 * r->rel_std_error[j]);
+                100.0 * r->rel_std_error[j],
+                r->at_bound[j] ? "  at a bound of the search box: not identified" : "");
     }
     double pbr = r->params.pressure_pa * r->params.section_width_m * r->params.belt_radius_m;
     fprintf(out, "(p b R with the section width: %.6g N)\n\n", pbr);

@@ -88,6 +88,14 @@ ema_status ema_tire_params_check(const ema_tire_params *p, ema_error *err)
                                 f ? "zeta_opposite" : "zeta_same", n, z);
         }
     }
+    if (p->has_model &&
+        ((int)p->model_solver < EMA_TIRE_SOLVER_DFT ||
+         (int)p->model_solver > EMA_TIRE_SOLVER_CONTINUOUS ||
+         (p->model_solver != EMA_TIRE_SOLVER_CONTINUOUS &&
+          (p->model_segments < 3 || p->model_segments > ema_tire_max_segments(p->model_solver)))))
+        return ema_fail(err, EMA_EINVAL, "model: solver %d with %d segments: expected continuous, "
+                        "or dft / dense with 3..%d segments", (int)p->model_solver,
+                        p->model_segments, EMA_TIRE_MAX_SEGMENTS_DFT);
     return ema_tire_effect_check(p, err);
 }
 
@@ -134,6 +142,7 @@ void ema_tire_effect_defaults(ema_tire_params *p)
     p->nonuniformity_amplitude = 0.05;
     p->nonuniformity_order = 2;
     p->sensor_mass_kg = 0.5;
+    p->nonuniformity_angle_deg = 0.0;
 }
 
 int ema_tire_effect_symmetric(ema_tire_effect e)
@@ -171,6 +180,7 @@ static const field_info fields[] = {
     FD_(EMA_TIRE_EFFECT_TANGENTIAL, tangential_stiffness_n_per_m2, 0, 0, INFINITY, 0, 1),
     FD_(EMA_TIRE_EFFECT_NONUNIFORMITY, nonuniformity_amplitude, 0, 0, 1, 0, 1),
     FD_(EMA_TIRE_EFFECT_NONUNIFORMITY, nonuniformity_order, 1, 1, EMA_TIRE_MAX_N, 0, 0),
+    FD_(EMA_TIRE_EFFECT_NONUNIFORMITY, nonuniformity_angle_deg, 0, -INFINITY, INFINITY, 1, 1),
     FD_(EMA_TIRE_EFFECT_SENSOR_MASS, sensor_mass_kg, 0, 0, INFINITY, 0, 1),
 };
 #undef FD_
@@ -376,6 +386,77 @@ static ema_status read_table(const json_t *obj, const char *key, double *tab, em
     return EMA_OK;
 }
 
+/* ---- solvers' names and limits, node numbers ---- */
+
+static const char *const solver_names[3] = {"dft", "dense", "continuous"};
+
+const char *ema_tire_solver_name(ema_tire_solver s)
+{
+    return (int)s >= 0 && (int)s < 3 ? solver_names[s] : "?";
+}
+
+int ema_tire_solver_parse(const char *name, ema_tire_solver *s)
+{
+    for (int i = 0; name && i < 3; i++)
+        if (strcmp(name, solver_names[i]) == 0) {
+            *s = (ema_tire_solver)i;
+            return 0;
+        }
+    return -1;
+}
+
+int ema_tire_max_segments(ema_tire_solver s)
+{
+    return s == EMA_TIRE_SOLVER_DENSE ? EMA_TIRE_MAX_SEGMENTS : EMA_TIRE_MAX_SEGMENTS_DFT;
+}
+
+int ema_tire_sidewall_node0(int n_segments)
+{
+    if (n_segments <= 1000)
+        return EMA_TIRE_SIDEWALL_NODE0;
+    int b = 10000;
+    while (b <= n_segments && b < 1000000000)
+        b *= 10;
+    return b + 1;
+}
+
+int ema_tire_rim_node(int n_segments)
+{
+    if (n_segments <= 1000)
+        return EMA_TIRE_RIM_NODE;
+    return 2 * (ema_tire_sidewall_node0(n_segments) - 1) + 1;
+}
+
+/* the optional "model" object: the solver (and segments) the parameters were identified with */
+static ema_status model_json_read(const json_t *root, ema_tire_params *p, ema_error *err)
+{
+    json_t *o = json_object_get(root, "model");
+    if (!o)
+        return EMA_OK;
+    if (!json_is_object(o))
+        return ema_fail(err, EMA_EFORMAT, "model: expected an object {\"solver\": ...}");
+    const char *name;
+    ema_status st = ema_json_get_string(o, "model", "solver", &name, err);
+    if (st)
+        return st;
+    ema_tire_solver s;
+    if (ema_tire_solver_parse(name, &s))
+        return ema_fail(err, EMA_EFORMAT, "model.solver: \"%s\": expected \"continuous\", "
+                        "\"dft\" or \"dense\"", name);
+    double n = 0;
+    int present = 0;
+    if ((st = ema_json_opt_number(o, "model", "n_segments", &n, &present, err)))
+        return st;
+    if (s != EMA_TIRE_SOLVER_CONTINUOUS &&
+        (!present || n != floor(n) || n < 3 || n > ema_tire_max_segments(s)))
+        return ema_fail(err, EMA_EFORMAT, "model.n_segments: expected an integer 3..%d for "
+                        "solver %s", ema_tire_max_segments(s), name);
+    p->has_model = 1;
+    p->model_solver = s;
+    p->model_segments = s == EMA_TIRE_SOLVER_CONTINUOUS ? 0 : (int)n;
+    return EMA_OK;
+}
+
 static ema_status parse(const json_t *root, ema_tire_params *p, ema_error *err)
 {
     const char *fmt;
@@ -430,6 +511,8 @@ static ema_status parse(const json_t *root, ema_tire_params *p, ema_error *err)
             (st = read_table(d, "zeta_opposite", p->zeta_opposite, err)))
             return st;
     }
+    if ((st = model_json_read(root, p, err)))
+        return st;
     return effect_json_read(root, p, err);
 }
 
@@ -513,6 +596,14 @@ ema_status ema_tire_params_write(const char *path, const ema_tire_params *p, ema
         bad |= oom;
         if (eff)
             bad |= set_new(root, "effect", eff);
+        if (p->has_model) {
+            json_t *mo = json_object();
+            bad |= !mo || set_new(mo, "solver", json_string(ema_tire_solver_name(p->model_solver)));
+            if (mo && p->model_solver != EMA_TIRE_SOLVER_CONTINUOUS)
+                bad |= set_new(mo, "n_segments", json_integer(p->model_segments));
+            if (mo)
+                bad |= set_new(root, "model", mo);
+        }
     }
     json_decref(g);
     json_decref(d);

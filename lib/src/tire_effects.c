@@ -262,17 +262,31 @@ static double l_hz(double l)
     return sqrt(fmax(l, 0.0)) / (2.0 * M_PI);
 }
 
-/* sum_i cos(k th_i) c(n th_i)^2 / sum_i c(n th_i)^2 over ng points, c = cos or sin */
-static double mass_weight(int k, int n, int ng, int sine)
+/* First-order mass perturbation of the doublet n by m_t a cos(k (theta - theta0)) over ng points:
+ * the 2 x 2 matrix of sum_i cos(k (th_i - theta0)) x_i y_i / sum_i cos^2(n th_i) for the trial
+ * patterns x, y = cos(n th), sin(n th), and its eigenvalues d[0] (the member with the larger
+ * amplitude at 0 degrees, "cos") and d[1]. */
+static void mass_weights(int k, int n, int ng, double theta0, double d[2])
 {
-    double num = 0.0, den = 0.0;
+    double cc = 0.0, ss = 0.0, cs = 0.0, den = 0.0;
     for (int i = 0; i < ng; i++) {
-        double th = 2.0 * M_PI * i / ng;
-        double c = sine ? sin(n * th) : cos(n * th);
-        num += cos(k * th) * c * c;
+        double th = 2.0 * M_PI * i / ng, w = cos(k * (th - theta0));
+        double c = cos(n * th), s = sin(n * th);
+        cc += w * c * c;
+        ss += w * s * s;
+        cs += w * c * s;
         den += c * c;
     }
-    return den > 0 ? num / den : 0.0;
+    cc /= den, ss /= den, cs /= den;
+    double mean = 0.5 * (cc + ss), rad = hypot(0.5 * (cc - ss), cs);
+    double l1 = mean + rad, l2 = mean - rad;
+    /* eigenvector of l1: (cs, l1 - cc) or (l1 - ss, cs); its cos share decides which is "cos" */
+    double vx = l1 - ss, vy = cs;
+    if (fabs(vx) + fabs(vy) < 1e-300)
+        vx = 1.0, vy = 0.0;
+    int l1_cos = vx * vx >= vy * vy;
+    d[0] = l1_cos ? l1 : l2;
+    d[1] = l1_cos ? l2 : l1;
 }
 
 ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, int n,
@@ -307,9 +321,10 @@ ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, in
         } else if (p->effect == EMA_TIRE_EFFECT_NONUNIFORMITY) {
             int k2 = p->nonuniformity_order;
             int ng = n_segments > 0 ? n_segments : 4 * (k2 + 2 * n) + 8;
-            double a = p->nonuniformity_amplitude * p->tread_mass_kg_per_m * W * W;
-            dc = a * mass_weight(k2, n, ng, 0);
-            dsn = whole ? dc : a * mass_weight(k2, n, ng, 1);
+            double a = p->nonuniformity_amplitude * p->tread_mass_kg_per_m * W * W, d[2];
+            mass_weights(k2, n, ng, p->nonuniformity_angle_deg * (M_PI / 180.0), d);
+            dc = a * d[0];
+            dsn = whole ? dc : a * d[1];
         }
         f_cos_hz[f] = l_hz(l / (1.0 + dc));
         f_sin_hz[f] = l_hz(l / (1.0 + (whole ? dc : dsn)));
@@ -412,7 +427,9 @@ ema_status ema_tire_effect_assemble(const ema_tire_params *p, int N, double *K, 
         }
         double mti = mt * ds;
         if (p->effect == EMA_TIRE_EFFECT_NONUNIFORMITY)
-            mti *= 1.0 + p->nonuniformity_amplitude * cos(p->nonuniformity_order * th);
+            mti *= 1.0 + p->nonuniformity_amplitude *
+                             cos(p->nonuniformity_order *
+                                 (th - p->nonuniformity_angle_deg * (M_PI / 180.0)));
         m[ii] = mti;
     }
     if (p->effect == EMA_TIRE_EFFECT_SENSOR_MASS) {
@@ -444,7 +461,7 @@ ema_status ema_tire_mode_set_new(int N, int rim, size_t n_modes, ema_mode_set **
     for (int i = 0; i < N; i++)
         for (int s = 0; s < 2; s++) {
             ema_point *q = &pts[i + s * N];
-            q->node = (s ? EMA_TIRE_SIDEWALL_NODE0 : EMA_TIRE_TREAD_NODE0) + i;
+            q->node = (s ? ema_tire_sidewall_node0(N) : EMA_TIRE_TREAD_NODE0) + i;
             snprintf(q->label, sizeof q->label, "%c%d", s ? 'S' : 'T', i);
             ema_strlcpy(q->part, s ? "sidewall" : "tread", sizeof q->part);
             q->angle_deg = 360.0 * i / N;
@@ -452,7 +469,7 @@ ema_status ema_tire_mode_set_new(int N, int rim, size_t n_modes, ema_mode_set **
         }
     if (rim) {
         ema_point *q = &pts[2 * (size_t)N];
-        q->node = EMA_TIRE_RIM_NODE;
+        q->node = ema_tire_rim_node(N);
         ema_strlcpy(q->label, "R", sizeof q->label);
         ema_strlcpy(q->part, "rim", sizeof q->part);
         q->angle_deg = 0.0;
@@ -734,19 +751,32 @@ ema_status ema_tire_effect_modes(const ema_tire_params *p, int n_segments, ema_t
     if (st)
         return st;
     int N = n_segments;
-    if (N < 3 || N > EMA_TIRE_MAX_SEGMENTS)
-        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected 3..%d", N,
-                        EMA_TIRE_MAX_SEGMENTS);
+    if ((int)solver < EMA_TIRE_SOLVER_DFT || (int)solver > EMA_TIRE_SOLVER_CONTINUOUS)
+        return ema_fail(err, EMA_EINVAL, "solver = %d: expected dft, dense or continuous",
+                        (int)solver);
+    int dense = !ema_tire_effect_symmetric(p->effect) || solver == EMA_TIRE_SOLVER_DENSE;
+    int n_max_seg = ema_tire_max_segments(dense ? EMA_TIRE_SOLVER_DENSE : solver);
+    if (N < 3 || N > n_max_seg)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected 3..%d (%s path%s)", N,
+                        n_max_seg, dense ? "dense" : ema_tire_solver_name(solver),
+                        dense && solver != EMA_TIRE_SOLVER_DENSE ? ": effect "
+                        "without rotational symmetry" : "");
     if (max_wavenumber < 0)
         max_wavenumber = N / 2;
     if (max_wavenumber > N / 2)
         return ema_fail(err, EMA_EINVAL,
                         "max_wavenumber = %d: expected <= n_segments / 2 = %d (n_segments = %d "
                         "is too small for the wavenumbers asked)", max_wavenumber, N / 2, N);
-    if ((int)solver < EMA_TIRE_SOLVER_DFT || (int)solver > EMA_TIRE_SOLVER_CONTINUOUS)
-        return ema_fail(err, EMA_EINVAL, "solver = %d: expected dft, dense or continuous",
-                        (int)solver);
-    if (!ema_tire_effect_symmetric(p->effect) || solver == EMA_TIRE_SOLVER_DENSE)
+    layout Ls;
+    get_layout(p, N, &Ls);
+    double per_n = 1.0 + (Ls.extra ? 1.0 : 0.0) + Ls.J + (Ls.rim ? 1.0 : 0.0);
+    double n_modes_max = dense ? (double)Ls.n_dof : (double)(max_wavenumber + 1) * 2.0 * per_n;
+    if (n_modes_max * (2.0 * N + 1.0) * 16.0 > EMA_TIRE_MAX_SHAPE_BYTES)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d with wavenumbers up to %d: the shapes "
+                        "would take %.3g GB (limit %.3g GB): ask for fewer wavenumbers", N,
+                        max_wavenumber, n_modes_max * (2.0 * N + 1.0) * 16.0 / 1e9,
+                        EMA_TIRE_MAX_SHAPE_BYTES / 1e9);
+    if (dense)
         return dense_modes(p, N, max_wavenumber, out, err);
     return harmonic_modes(p, N, solver == EMA_TIRE_SOLVER_CONTINUOUS, max_wavenumber, out, err);
 }

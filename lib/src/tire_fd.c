@@ -544,9 +544,14 @@ ema_status ema_tire_modes(const ema_tire_params *p, int n_segments, ema_tire_sol
     ema_status st = ema_tire_params_check(p, err);
     if (st)
         return st;
-    if (n_segments < 3 || n_segments > EMA_TIRE_MAX_SEGMENTS)
-        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected 3..%d", n_segments,
-                        EMA_TIRE_MAX_SEGMENTS);
+    if ((int)solver < EMA_TIRE_SOLVER_DFT || (int)solver > EMA_TIRE_SOLVER_CONTINUOUS)
+        return ema_fail(err, EMA_EINVAL, "solver = %d: expected dft, dense or continuous",
+                        (int)solver);
+    if (p->effect != EMA_TIRE_EFFECT_NONE)
+        return ema_tire_effect_modes(p, n_segments, solver, max_wavenumber, out, err);
+    if (n_segments < 3 || n_segments > ema_tire_max_segments(solver))
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected 3..%d (%s path)", n_segments,
+                        ema_tire_max_segments(solver), ema_tire_solver_name(solver));
     if (max_wavenumber < 0)
         max_wavenumber = n_segments / 2;
     if (max_wavenumber > n_segments / 2)
@@ -554,8 +559,13 @@ ema_status ema_tire_modes(const ema_tire_params *p, int n_segments, ema_tire_sol
                         "max_wavenumber = %d: expected <= n_segments / 2 = %d (n_segments = %d "
                         "is too small for the wavenumbers asked)", max_wavenumber,
                         n_segments / 2, n_segments);
-    if (p->effect != EMA_TIRE_EFFECT_NONE)
-        return ema_tire_effect_modes(p, n_segments, solver, max_wavenumber, out, err);
+    double n_modes = solver == EMA_TIRE_SOLVER_DENSE ? 2.0 * n_segments
+                                                     : 4.0 * (max_wavenumber + 1);
+    if (n_modes * 2.0 * n_segments * 16.0 > EMA_TIRE_MAX_SHAPE_BYTES)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d with wavenumbers up to %d: the shapes "
+                        "would take %.3g GB (limit %.3g GB): ask for fewer wavenumbers",
+                        n_segments, max_wavenumber, n_modes * 2.0 * n_segments * 16.0 / 1e9,
+                        EMA_TIRE_MAX_SHAPE_BYTES / 1e9);
     switch (solver) {
     case EMA_TIRE_SOLVER_DFT:
         st = analytic_modes(p, n_segments, max_wavenumber, 0, out, err);
@@ -788,9 +798,19 @@ ema_status ema_tire_frf(const ema_tire_fd *fd, const ema_tire_frf_config *cfg, e
                         "modal superposition with effect %s",
                         ema_tire_effect_name(fd->params.effect));
     int N = fd->n_segments;
-    if (N > EMA_TIRE_MAX_SEGMENTS)
-        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected <= %d for FRFs", N,
-                        EMA_TIRE_MAX_SEGMENTS);
+    /* the direct solve and non-uniform models assemble 2N x 2N matrices; modal superposition
+     * of a uniform model holds all 2N shapes */
+    int dense = cfg->method == EMA_TIRE_FRF_DIRECT || !ema_tire_effect_symmetric(fd->params.effect) ||
+                (fd->params.effect == EMA_TIRE_EFFECT_NONE && !fd_is_uniform(fd));
+    if (dense && N > EMA_TIRE_MAX_SEGMENTS)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d: expected <= %d for FRFs by the %s", N,
+                        EMA_TIRE_MAX_SEGMENTS, cfg->method == EMA_TIRE_FRF_DIRECT
+                                                   ? "direct solve"
+                                                   : "dense path of a non-uniform model");
+    if (!dense && 4.0 * N * (double)N * 16.0 > EMA_TIRE_MAX_SHAPE_BYTES)
+        return ema_fail(err, EMA_EINVAL, "n_segments = %d: the 2N modes' shapes would take "
+                        "%.3g GB (limit %.3g GB)", N, 4.0 * N * (double)N * 16.0 / 1e9,
+                        EMA_TIRE_MAX_SHAPE_BYTES / 1e9);
     size_t ne = cfg->n_excite, nr = cfg->n_resp;
     if (ne > SIZE_MAX / nr)
         return ema_fail(err, EMA_EINVAL, "%zu x %zu FRFs: too many", ne, nr);
@@ -812,7 +832,7 @@ ema_status ema_tire_frf(const ema_tire_fd *fd, const ema_tire_frf_config *cfg, e
             rdof[j] = dof;
         else
             edof[j] = dof;
-        int node = (side ? EMA_TIRE_SIDEWALL_NODE0 : EMA_TIRE_TREAD_NODE0) + seg;
+        int node = (side ? ema_tire_sidewall_node0(N) : EMA_TIRE_TREAD_NODE0) + seg;
         int seen = 0;
         for (size_t q = 0; q < np; q++)
             seen |= pts[q].node == node;
@@ -835,7 +855,7 @@ ema_status ema_tire_frf(const ema_tire_fd *fd, const ema_tire_frf_config *cfg, e
             size_t q = e * nr + r;
             set->ref_node[q] = EMA_TIRE_TREAD_NODE0 + edof[e];
             set->ref_dir[q] = EMA_DIR_RADIAL;
-            set->resp_node[q] = rdof[r] >= N ? EMA_TIRE_SIDEWALL_NODE0 + rdof[r] - N
+            set->resp_node[q] = rdof[r] >= N ? ema_tire_sidewall_node0(N) + rdof[r] - N
                                              : EMA_TIRE_TREAD_NODE0 + rdof[r];
             set->resp_dir[q] = EMA_DIR_RADIAL;
         }

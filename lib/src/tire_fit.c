@@ -327,51 +327,61 @@ static int jacobian(ema_tire_fit_residual_fn fn, void *ctx, size_t p, size_t m, 
     return 0;
 }
 
-/* Standard errors from the SVD of J: cov = sigma^2 V S^-2 V^T, sigma^2 = rss / (m - p). */
-static ema_status lm_covariance(const double *J, size_t m, size_t p, double rss,
+/* Standard errors from the SVD of J restricted to the parameters not held at a bound (free[j]):
+ * cov = sigma^2 V S^-2 V^T, sigma^2 = rss / (m - p_free); held parameters get NaN. */
+static ema_status lm_covariance(const double *J, size_t m, size_t p, const int *held, double rss,
                                 const ema_tire_fit_lm_config *cfg, ema_tire_fit_lm_result *res,
                                 ema_error *err)
 {
-    double *a = ema_calloc(m * p, sizeof *a);
-    if (!a)
-        return ema_fail(err, EMA_ENOMEM, "standard errors: out of memory");
-    memcpy(a, J, m * p * sizeof *a);
-    double s[EMA_TIRE_FIT_MAX_PAR], vt[EMA_TIRE_FIT_MAX_PAR * EMA_TIRE_FIT_MAX_PAR],
-        superb[EMA_TIRE_FIT_MAX_PAR], u_dummy[1];
-    lapack_int info = LAPACKE_dgesvd(LAPACK_COL_MAJOR, 'N', 'A', (lapack_int)m, (lapack_int)p, a,
-                                     (lapack_int)m, s, u_dummy, 1, vt, (lapack_int)p, superb);
-    free(a);
     for (size_t j = 0; j < p * p; j++)
         res->covariance[j] = NAN;
     for (size_t j = 0; j < p; j++)
         res->std_error[j] = NAN;
+    size_t idx[EMA_TIRE_FIT_MAX_PAR], pf = 0;
+    for (size_t j = 0; j < p; j++)
+        if (!held || !held[j])
+            idx[pf++] = j;
+    res->condition_number = NAN;
+    if (pf == 0)
+        return EMA_OK; /* every parameter at a bound: nothing to estimate */
+    double *a = ema_calloc(m * pf, sizeof *a);
+    if (!a)
+        return ema_fail(err, EMA_ENOMEM, "standard errors: out of memory");
+    for (size_t k = 0; k < pf; k++)
+        memcpy(a + k * m, J + idx[k] * m, m * sizeof *a);
+    double s[EMA_TIRE_FIT_MAX_PAR], vt[EMA_TIRE_FIT_MAX_PAR * EMA_TIRE_FIT_MAX_PAR],
+        superb[EMA_TIRE_FIT_MAX_PAR], u_dummy[1];
+    lapack_int info = LAPACKE_dgesvd(LAPACK_COL_MAJOR, 'N', 'A', (lapack_int)m, (lapack_int)pf, a,
+                                     (lapack_int)m, s, u_dummy, 1, vt, (lapack_int)pf, superb);
+    free(a);
     if (info < 0)
         return ema_fail(err, EMA_EINTERNAL, "dgesvd: argument %d is invalid", (int)-info);
     if (info > 0)
         return ema_fail(err, EMA_ENOCONV, "dgesvd: the SVD of the Jacobian did not converge");
-    res->condition_number = s[p - 1] > 0 ? s[0] / s[p - 1] : INFINITY;
-    if (!(s[0] > 0) || !(s[p - 1] > cfg->rcond_min * s[0]))
+    res->condition_number = s[pf - 1] > 0 ? s[0] / s[pf - 1] : INFINITY;
+    if (!(s[0] > 0) || !(s[pf - 1] > cfg->rcond_min * s[0]))
         return ema_fail(err, EMA_ESINGULAR,
                         "Jacobian of the residuals is singular or ill-conditioned (condition "
                         "number %.3g): the data do not determine every free parameter",
                         res->condition_number);
-    if (m == p)
+    if (m == pf)
         return EMA_OK; /* no degree of freedom left for sigma^2 */
-    double sigma2 = rss / (double)(m - p);
-    for (size_t j = 0; j < p; j++)
-        for (size_t l = 0; l < p; l++) {
+    double sigma2 = rss / (double)(m - pf);
+    for (size_t j = 0; j < pf; j++)
+        for (size_t l = 0; l < pf; l++) {
             double c = 0.0;
-            for (size_t k = 0; k < p; k++)
-                c += vt[k + j * p] * vt[k + l * p] / (s[k] * s[k]);
-            res->covariance[j + l * p] = sigma2 * c;
+            for (size_t k = 0; k < pf; k++)
+                c += vt[k + j * pf] * vt[k + l * pf] / (s[k] * s[k]);
+            res->covariance[idx[j] + idx[l] * p] = sigma2 * c;
         }
-    for (size_t j = 0; j < p; j++)
-        res->std_error[j] = sqrt(res->covariance[j + j * p]);
+    for (size_t j = 0; j < pf; j++)
+        res->std_error[idx[j]] = sqrt(res->covariance[idx[j] + idx[j] * p]);
     return EMA_OK;
 }
 
 static ema_status lm_check(ema_tire_fit_residual_fn fn, size_t p, size_t m, const double *x,
-                           const ema_tire_fit_lm_config *cfg, ema_error *err)
+                           const double *lo, const double *hi, const ema_tire_fit_lm_config *cfg,
+                           ema_error *err)
 {
     if (!fn || !x || !cfg)
         return ema_fail(err, EMA_EINVAL, "Levenberg-Marquardt: NULL argument");
@@ -387,22 +397,42 @@ static ema_status lm_check(ema_tire_fit_residual_fn fn, size_t p, size_t m, cons
         return ema_fail(err, EMA_EINVAL,
                         "Levenberg-Marquardt settings: expected max_iterations >= 0 and rtol, "
                         "xtol, diff_step, rcond_min > 0");
-    for (size_t j = 0; j < p; j++)
+    for (size_t j = 0; j < p; j++) {
         if (!isfinite(x[j]))
             return ema_fail(err, EMA_EINVAL, "Levenberg-Marquardt: x[%zu] = %g: expected finite",
                             j, x[j]);
+        if (lo && !(isfinite(lo[j]) && isfinite(hi[j]) && lo[j] < hi[j]))
+            return ema_fail(err, EMA_EINVAL, "Levenberg-Marquardt: bounds of parameter %zu: "
+                            "[%g, %g]: expected finite, lower < upper", j, lo[j], hi[j]);
+    }
     return EMA_OK;
 }
 
-static ema_status lm_run(ema_tire_fit_residual_fn fn, void *ctx, size_t p, size_t m, double *x,
-                         const ema_tire_fit_lm_config *cfg, int max_iter,
-                         ema_tire_fit_lm_result *out, ema_error *err)
+/* 1 where x sits on a bound and the descent direction -g points out of the box */
+static void lm_held(const double *x, const double *g, const double *lo, const double *hi,
+                    size_t p, int *held)
 {
-    ema_status st = lm_check(fn, p, m, x, cfg, err);
+    for (size_t j = 0; j < p; j++) {
+        held[j] = 0;
+        if (!lo)
+            continue;
+        double tol = 1e-12 * (1.0 + fabs(x[j]));
+        held[j] = (x[j] <= lo[j] + tol && g[j] > 0) || (x[j] >= hi[j] - tol && g[j] < 0);
+    }
+}
+
+static ema_status lm_run(ema_tire_fit_residual_fn fn, void *ctx, size_t p, size_t m, double *x,
+                         const double *lo, const double *hi, const ema_tire_fit_lm_config *cfg,
+                         int max_iter, ema_tire_fit_lm_result *out, ema_error *err)
+{
+    ema_status st = lm_check(fn, p, m, x, lo, hi, cfg, err);
     if (st)
         return st;
     ema_tire_fit_lm_result res;
     memset(&res, 0, sizeof res);
+    if (lo)
+        for (size_t j = 0; j < p; j++)
+            x[j] = fmin(fmax(x[j], lo[j]), hi[j]);
     size_t ma = m + p;
     double *r = ema_calloc(m, sizeof *r), *rn = ema_calloc(m, sizeof *rn);
     double *rp = ema_calloc(m, sizeof *rp), *rm = ema_calloc(m, sizeof *rm);
@@ -420,7 +450,9 @@ static ema_status lm_run(ema_tire_fit_residual_fn fn, void *ctx, size_t p, size_
     double rss = sumsq(r, m);
     double lambda = 1e-3;
     int it = 0, need_jac = 1, converged = 0;
-    double D[EMA_TIRE_FIT_MAX_PAR], xn[EMA_TIRE_FIT_MAX_PAR];
+    double D[EMA_TIRE_FIT_MAX_PAR], xn[EMA_TIRE_FIT_MAX_PAR], g[EMA_TIRE_FIT_MAX_PAR];
+    int held[EMA_TIRE_FIT_MAX_PAR] = {0};
+    size_t fi[EMA_TIRE_FIT_MAX_PAR], pf = p;
     while (it < max_iter && !converged && rss > 0.0) {
         if (need_jac) {
             if (jacobian(fn, ctx, p, m, x, r, cfg->diff_step, J, rp, rm) != 0) {
@@ -429,24 +461,39 @@ static ema_status lm_run(ema_tire_fit_residual_fn fn, void *ctx, size_t p, size_
                 goto done;
             }
             for (size_t j = 0; j < p; j++) {
-                double s = sqrt(sumsq(&J[j * m], m));
-                D[j] = s > 0 ? s : 1.0;
+                double sj = sqrt(sumsq(&J[j * m], m));
+                D[j] = sj > 0 ? sj : 1.0;
+                g[j] = 0.0;
+                for (size_t i = 0; i < m; i++)
+                    g[j] += J[i + j * m] * r[i];
             }
+            /* parameters on a bound whose descent leaves the box are held there */
+            lm_held(x, g, lo, hi, p, held);
+            pf = 0;
+            for (size_t j = 0; j < p; j++)
+                if (!held[j])
+                    fi[pf++] = j;
             need_jac = 0;
+            if (pf == 0) {
+                converged = 1;
+                break;
+            }
         }
-        /* step: least-squares solution of [J; sqrt(lambda) D] dx = [-r; 0] */
-        for (size_t j = 0; j < p; j++) {
+        /* step of the free parameters: least-squares solution of [J; sqrt(lambda) D] dx = [-r; 0] */
+        size_t maf = m + pf;
+        for (size_t k = 0; k < pf; k++) {
+            size_t j = fi[k];
             for (size_t i = 0; i < m; i++)
-                A[i + j * ma] = J[i + j * m];
-            for (size_t k = 0; k < p; k++)
-                A[m + k + j * ma] = k == j ? sqrt(lambda) * D[j] : 0.0;
+                A[i + k * maf] = J[i + j * m];
+            for (size_t l = 0; l < pf; l++)
+                A[m + l + k * maf] = l == k ? sqrt(lambda) * D[j] : 0.0;
         }
         for (size_t i = 0; i < m; i++)
             b[i] = -r[i];
-        for (size_t k = 0; k < p; k++)
+        for (size_t k = 0; k < pf; k++)
             b[m + k] = 0.0;
-        lapack_int info = LAPACKE_dgels(LAPACK_COL_MAJOR, 'N', (lapack_int)ma, (lapack_int)p, 1,
-                                        A, (lapack_int)ma, b, (lapack_int)ma);
+        lapack_int info = LAPACKE_dgels(LAPACK_COL_MAJOR, 'N', (lapack_int)maf, (lapack_int)pf, 1,
+                                        A, (lapack_int)maf, b, (lapack_int)maf);
         if (info < 0) {
             st = ema_fail(err, EMA_EINTERNAL, "dgels: argument %d is invalid", (int)-info);
             goto done;
@@ -456,9 +503,16 @@ static ema_status lm_run(ema_tire_fit_residual_fn fn, void *ctx, size_t p, size_
             lambda *= 10.0;
             continue;
         }
-        double dnorm = sqrt(sumsq(b, p)), xnorm = sqrt(sumsq(x, p));
+        memcpy(xn, x, p * sizeof *xn);
+        for (size_t k = 0; k < pf; k++)
+            xn[fi[k]] += b[k];
+        if (lo) /* projected onto the box */
+            for (size_t j = 0; j < p; j++)
+                xn[j] = fmin(fmax(xn[j], lo[j]), hi[j]);
+        double dnorm = 0.0, xnorm = sqrt(sumsq(x, p));
         for (size_t j = 0; j < p; j++)
-            xn[j] = x[j] + b[j];
+            dnorm += (xn[j] - x[j]) * (xn[j] - x[j]);
+        dnorm = sqrt(dnorm);
         double rss_n = fn(xn, rn, ctx) == 0 ? sumsq(rn, m) : HUGE_VAL;
         if (isfinite(rss_n) && rss_n < rss) {
             double drop = rss - rss_n;
@@ -484,7 +538,15 @@ static ema_status lm_run(ema_tire_fit_residual_fn fn, void *ctx, size_t p, size_
             res.std_error[j] = NAN;
         goto done;
     }
-    st = lm_covariance(J, m, p, rss, cfg, &res, err);
+    for (size_t j = 0; j < p; j++) {
+        g[j] = 0.0;
+        for (size_t i = 0; i < m; i++)
+            g[j] += J[i + j * m] * r[i];
+    }
+    lm_held(x, g, lo, hi, p, held);
+    for (size_t j = 0; j < p; j++)
+        res.at_bound[j] = held[j];
+    st = lm_covariance(J, m, p, held, rss, cfg, &res, err);
 done:
     if (out && (st == EMA_OK || st == EMA_ESINGULAR))
         *out = res;
@@ -496,7 +558,19 @@ ema_status ema_tire_fit_lm(ema_tire_fit_residual_fn residual, void *ctx, size_t 
                            size_t m_res, double *x, const ema_tire_fit_lm_config *cfg,
                            ema_tire_fit_lm_result *res, ema_error *err)
 {
-    return lm_run(residual, ctx, n_par, m_res, x, cfg, cfg ? cfg->max_iterations : 0, res, err);
+    return lm_run(residual, ctx, n_par, m_res, x, NULL, NULL, cfg,
+                  cfg ? cfg->max_iterations : 0, res, err);
+}
+
+ema_status ema_tire_fit_lm_bounded(ema_tire_fit_residual_fn residual, void *ctx, size_t n_par,
+                                   size_t m_res, double *x, const double *lower,
+                                   const double *upper, const ema_tire_fit_lm_config *cfg,
+                                   ema_tire_fit_lm_result *res, ema_error *err)
+{
+    if (!lower || !upper)
+        return ema_fail(err, EMA_EINVAL, "Levenberg-Marquardt: NULL bounds");
+    return lm_run(residual, ctx, n_par, m_res, x, lower, upper, cfg,
+                  cfg ? cfg->max_iterations : 0, res, err);
 }
 
 ema_status ema_tire_fit_lm_errors(ema_tire_fit_residual_fn residual, void *ctx, size_t n_par,
@@ -505,9 +579,9 @@ ema_status ema_tire_fit_lm_errors(ema_tire_fit_residual_fn residual, void *ctx, 
 {
     double xc[EMA_TIRE_FIT_MAX_PAR];
     if (!x || n_par < 1 || n_par > EMA_TIRE_FIT_MAX_PAR)
-        return lm_check(residual, n_par, m_res, x, cfg, err);
+        return lm_check(residual, n_par, m_res, x, NULL, NULL, cfg, err);
     memcpy(xc, x, n_par * sizeof *xc);
-    return lm_run(residual, ctx, n_par, m_res, xc, cfg, 0, res, err);
+    return lm_run(residual, ctx, n_par, m_res, xc, NULL, NULL, cfg, 0, res, err);
 }
 
 /* ---- identification ---- */
@@ -778,7 +852,7 @@ ema_status ema_tire_fit_identify(const ema_tire_measured *meas, const ema_tire_p
     if (cfg->method == EMA_TIRE_FIT_METHOD_GA)
         st = ema_tire_fit_lm_errors(fit_residual, &c, p, m, x, &cfg->lm, &lmr, err);
     else
-        st = ema_tire_fit_lm(fit_residual, &c, p, m, x, &cfg->lm, &lmr, err);
+        st = ema_tire_fit_lm_bounded(fit_residual, &c, p, m, x, lo, hi, &cfg->lm, &lmr, err);
     if (st != EMA_OK && st != EMA_ESINGULAR)
         goto done;
     res->error_status = st;
@@ -786,12 +860,16 @@ ema_status ema_tire_fit_identify(const ema_tire_measured *meas, const ema_tire_p
     res->condition_number = lmr.condition_number;
     res->n_free = c.n_free;
     res->params = *start;
+    res->params.has_model = 1; /* the objective is the closed form of the continuous model */
+    res->params.model_solver = EMA_TIRE_SOLVER_CONTINUOUS;
+    res->params.model_segments = 0;
     for (int j = 0; j < c.n_free; j++) {
         double v = exp(x[j]);
         res->free_id[j] = c.id[j];
         res->value[j] = v;
         res->rel_std_error[j] = lmr.std_error[j];
         res->std_error[j] = v * lmr.std_error[j];
+        res->at_bound[j] = lmr.at_bound[j];
         ema_tire_fit_param_set(&res->params, c.id[j], v);
         for (int l = 0; l < c.n_free; l++)
             res->correlation[j + l * c.n_free] =

@@ -7,6 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <jansson.h>
+
 #include "ema/tire_fit.h"
 #include "internal.h"
 
@@ -55,6 +57,9 @@ ema_status ema_tire_measured_alloc(ema_tire_measured **out, size_t n_modes, ema_
         m->modes[i].family = EMA_TIRE_FAMILY_UNKNOWN;
         m->modes[i].n = -1;
         m->modes[i].damping_ratio = NAN;
+        m->modes[i].frequency_uncertainty_hz = NAN;
+        m->modes[i].n_tread_points = 0;
+        m->modes[i].pattern_angle_deg = NAN;
     }
     *out = m;
     return EMA_OK;
@@ -125,10 +130,10 @@ static int parse_int(const char *s, long *v)
 
 static ema_status read_csv(FILE *fp, const char *path, ema_tire_measured **out, ema_error *err)
 {
-    enum { C_ORDER, C_FAMILY, C_SECTIONS, C_FREQ, C_DAMP, C_N };
+    enum { C_ORDER, C_FAMILY, C_SECTIONS, C_FREQ, C_DAMP, C_UNC, C_N };
     static const char *const names[C_N] = {"order", "family", "sections", "frequency_hz",
-                                           "damping_pct"};
-    int col[C_N] = {-1, -1, -1, -1, -1};
+                                           "damping_pct", "frequency_uncertainty_hz"};
+    int col[C_N] = {-1, -1, -1, -1, -1, -1};
     int n_cols = 0;
     char line[4096];
     char *fields[CSV_MAX_FIELDS];
@@ -168,7 +173,8 @@ static ema_status read_csv(FILE *fp, const char *path, ema_tire_measured **out, 
             if (col[C_FAMILY] < 0 || col[C_SECTIONS] < 0 || col[C_FREQ] < 0) {
                 st = ema_fail(err, EMA_EFORMAT,
                               "%s: line %ld: header: expected the columns family, sections and "
-                              "frequency_hz (optionally order, damping_pct)", path, lineno);
+                              "frequency_hz (optionally order, damping_pct, "
+                              "frequency_uncertainty_hz)", path, lineno);
                 goto fail;
             }
             n_cols = nf;
@@ -183,6 +189,9 @@ static ema_status read_csv(FILE *fp, const char *path, ema_tire_measured **out, 
         ema_tire_measured_mode m;
         m.order = (int)n + 1;
         m.damping_ratio = NAN;
+        m.frequency_uncertainty_hz = NAN;
+        m.n_tread_points = 0;
+        m.pattern_angle_deg = NAN;
         const char *fs = fields[col[C_FAMILY]];
         if (ema_tire_family_parse(fs, &m.family) != 0) {
             st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: family \"%s\": expected "
@@ -212,6 +221,15 @@ static ema_status read_csv(FILE *fp, const char *path, ema_tire_measured **out, 
                 goto fail;
             }
             m.damping_ratio = d / 100.0;
+        }
+        if (col[C_UNC] >= 0 && fields[col[C_UNC]][0]) {
+            const char *us = fields[col[C_UNC]];
+            if (parse_double(us, &m.frequency_uncertainty_hz) != 0 ||
+                !(m.frequency_uncertainty_hz > 0)) {
+                st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: frequency_uncertainty_hz \"%s\": "
+                              "expected a number > 0 or empty", path, lineno, us);
+                goto fail;
+            }
         }
         if (col[C_ORDER] >= 0) {
             const char *os = fields[col[C_ORDER]];
@@ -282,13 +300,55 @@ ema_status ema_tire_measured_read(const char *path, ema_tire_measured **out, ema
             return st;
         st = ema_tire_measured_from_modes(set, out, err);
         ema_mode_set_free(set);
-        if (st)
+        if (st) {
             ema_error_prefix(err, "%s", path);
+            return st;
+        }
+        if ((st = ema_tire_measured_read_uncertainty(*out, path, err))) {
+            ema_tire_measured_free(*out);
+            *out = NULL;
+        }
         return st;
     }
     st = read_csv(fp, path, out, err);
     if (!is_stdin)
         fclose(fp);
+    return st;
+}
+
+ema_status ema_tire_measured_read_uncertainty(ema_tire_measured *m, const char *path,
+                                              ema_error *err)
+{
+    if (!m || !path)
+        return ema_fail(err, EMA_EINVAL, "frequency uncertainties: NULL argument");
+    json_error_t je;
+    json_t *root = json_load_file(path, 0, &je);
+    if (!root)
+        return ema_fail(err, EMA_EFORMAT, "%s: line %d: %s", path, je.line, je.text);
+    json_t *modes = json_object_get(root, "modes");
+    ema_status st = EMA_OK;
+    if (!json_is_array(modes)) {
+        st = ema_fail(err, EMA_EFORMAT, "%s: modes: expected an array (ema-modes-1)", path);
+        goto done;
+    }
+    for (size_t k = 0; k < json_array_size(modes); k++) {
+        json_t *o = json_array_get(modes, k), *u = json_object_get(o, "frequency_uncertainty_hz");
+        if (!u || json_is_null(u))
+            continue;
+        double v = json_is_number(u) ? json_number_value(u) : NAN;
+        if (!(v > 0) || !isfinite(v)) {
+            st = ema_fail(err, EMA_EFORMAT, "%s: modes[%zu].frequency_uncertainty_hz: expected a "
+                          "number > 0 (Hz) or null", path, k);
+            goto done;
+        }
+        json_t *ji = json_object_get(o, "index");
+        long idx = json_is_integer(ji) ? (long)json_integer_value(ji) : (long)k + 1;
+        for (size_t i = 0; i < m->n_modes; i++)
+            if (m->modes[i].order == idx)
+                m->modes[i].frequency_uncertainty_hz = v;
+    }
+done:
+    json_decref(root);
     return st;
 }
 
@@ -302,7 +362,7 @@ typedef struct shape_dof {
 ema_status ema_tire_mode_classify(const ema_mode_set *set, size_t k, int n_max,
                                   ema_tire_classification *out, ema_error *err)
 {
-    ema_tire_classification c = {EMA_TIRE_FAMILY_UNKNOWN, -1, 0.0, NAN, 0, 0};
+    ema_tire_classification c = {EMA_TIRE_FAMILY_UNKNOWN, -1, 0.0, NAN, 0, 0, NAN};
     if (out)
         *out = c;
     if (!set || !out)
@@ -377,6 +437,10 @@ ema_status ema_tire_mode_classify(const ema_mode_set *set, size_t k, int n_max,
         }
     }
     c.harmonic_fraction = best > 1.0 ? 1.0 : best;
+    if (c.n > 0) { /* sum w_j e^{-i n theta_j} of cos(n (theta - phi)) has the phase -n phi */
+        double period = 360.0 / c.n, phi = -carg(cbest) * (180.0 / M_PI) / c.n;
+        c.pattern_angle_deg = fmod(fmod(phi, period) + period, period);
+    }
     /* tread harmonic at the sidewall angles, and the least-squares sidewall/tread ratio */
     double amp = (c.n == 0 ? 1.0 : 2.0) * cabs(cbest) / nt, sww = 0.0, swv = 0.0;
     for (int j = 0; j < ns; j++) {
@@ -589,6 +653,11 @@ ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measur
                                    mo->damping_ratio < 1
                                ? mo->damping_ratio
                                : NAN;
+        ema_tire_classification cl;
+        if (ema_tire_mode_classify(set, k, 0, &cl, NULL) == EMA_OK && cl.n >= 0) {
+            m->n_tread_points = cl.n_tread;
+            m->pattern_angle_deg = cl.n == wn[k] ? cl.pattern_angle_deg : NAN;
+        }
     }
     free(fam);
     free(wn);

@@ -18,11 +18,36 @@ ok "the input is not modified" '[ "$(md5sum < "$M")" = "$sum0" ]'
 ${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" -q -o "$T/p2.json"
 ok "the same seed gives the same file" 'cmp -s "$T/p.json" "$T/p2.json"'
 
-# modes of the default model, classified from their shapes: the fit recovers the defaults
+# modes of the default model, classified from their shapes: the fit, started from stiffnesses
+# moved away from them (EI x 2.1, T x 0.8, k1 x 1.3, k2 x 0.7), recovers the defaults
 ${EMA_WRAPPER:-} "$EMA_BIN" tire predict --continuous --max-n 10 -q -o "$T/modes.json"
-${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$T/modes.json" --use 1-10 -q -o "$T/pm.json"; rc=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire params -o "$T/d.json"
+sed -e 's/"bending_stiffness_n_m2": *[^,]*/"bending_stiffness_n_m2": 357.4/' \
+    -e 's/"tension_n": *[^,]*/"tension_n": 131393/' -e 's/"k1_n_per_m2": *[^,]*/"k1_n_per_m2": 7.54e6/' \
+    -e 's/"k2_n_per_m2": *[^,]*/"k2_n_per_m2": 2.816e6/' "$T/d.json" > "$T/start.json"
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$T/modes.json" --use 1-10 --params "$T/start.json" -q -o "$T/pm.json"; rc=$?
 tension=$(sed -n 's/.*"tension_n": *\([^,]*\),*/\1/p' "$T/pm.json")
-ok "mode file: recovers the default tension 164241 N" '[ $rc -eq 0 ] && awk -v t="$tension" "BEGIN { exit !(t > 164240 && t < 164242) }"'
+k1=$(sed -n 's/.*"k1_n_per_m2": *\([^,]*\),*/\1/p' "$T/pm.json")
+ok "mode file, start away from the truth: recovers T = 164241 N and k1 = 5.8e6 N/m^2" '[ $rc -eq 0 ] && grep -q "\"tension_n\": 131393" "$T/start.json" && awk -v t="$tension" -v k="$k1" "BEGIN { exit !(t > 164240 && t < 164242 && k > 5.7999e6 && k < 5.8001e6) }"'
+
+# the fit records its model (the continuous one): predict uses it unless told otherwise
+ok "the identified file records the continuous model" 'grep -q "\"solver\": \"continuous\"" "$T/p.json"'
+${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" -o "$T/p3.json" > "$T/fit3.txt"
+${EMA_WRAPPER:-} "$EMA_BIN" tire predict --params "$T/p3.json" --max-n 10 > "$T/pred3.txt"; rc=$?
+f_fit=$(awk '$2 == "same-direction" && $3 == 1 { print $5 }' "$T/fit3.txt")
+f_pred=$(awk '$2 == "same-direction" && $3 == 1 { print $4 }' "$T/pred3.txt")
+ok "predict --params P uses P's model: same n = 1 frequency as the fit table ($f_fit Hz)" '[ $rc -eq 0 ] && [ -n "$f_fit" ] && [ "$f_fit" = "$f_pred" ] && grep -q "continuous model" "$T/pred3.txt"'
+${EMA_WRAPPER:-} "$EMA_BIN" tire predict --params "$T/p3.json" --n-segments 100 --max-n 10 > "$T/pred4.txt"
+f_fd=$(awk '$2 == "same-direction" && $3 == 1 { print $4 }' "$T/pred4.txt")
+ok "--n-segments overrides the recorded model (FD N = 100: $f_fd Hz)" '[ -n "$f_fd" ] && [ "$f_fd" != "$f_pred" ] && grep -q "finite-difference (DFT) model, N = 100" "$T/pred4.txt"'
+
+# segments up to the solver's limit: the DFT path far above 1000, the dense path 1000
+${EMA_WRAPPER:-} "$EMA_BIN" tire predict --n-segments 100000 --max-n 3 > "$T/big.txt"; rc=$?
+ok "predict --n-segments 100000 (DFT path)" '[ $rc -eq 0 ] && grep -q "N = 100000" "$T/big.txt" && [ $(grep -c "direction" "$T/big.txt") -eq 8 ]'
+${EMA_WRAPPER:-} "$EMA_BIN" tire predict --n-segments 2176 --max-n 2 -q -o "$T/big.json"; rc=$?
+ok "predict --n-segments 2176 -o: tread nodes 1..2176, sidewall nodes from 10001" '[ $rc -eq 0 ] && grep -q "\"node\": 2176," "$T/big.json" && grep -q "\"node\": 10001," "$T/big.json" && ! grep -q "\"node\": 2177," "$T/big.json"'
+${EMA_WRAPPER:-} "$EMA_BIN" tire predict --dense --n-segments 1001 2> "$T/e.txt"; rc=$?
+ok "--dense --n-segments 1001: usage error naming the dense limit" '[ $rc -eq 2 ] && grep -q "3..1000 for the dense path" "$T/e.txt"'
 
 ${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" -o - > "$T/stdout.json" 2> "$T/stderr.txt"
 ok "-o - writes JSON on stdout, the table on stderr" 'head -1 "$T/stdout.json" | grep -q "^{" && grep -q "outside +-5 %" "$T/stderr.txt"'

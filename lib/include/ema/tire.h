@@ -41,6 +41,14 @@ typedef enum ema_tire_effect {
     EMA_TIRE_EFFECT_COUNT
 } ema_tire_effect;
 
+/* How ema_tire_modes() computes the modes (also the model a parameter set was identified
+ * with, ema_tire_params.model_solver). */
+typedef enum ema_tire_solver {
+    EMA_TIRE_SOLVER_DFT = 0,        /* FD model, per-harmonic 2x2 problems (exact, fast) */
+    EMA_TIRE_SOLVER_DENSE = 1,      /* FD model, assembled 2N x 2N generalized eigenproblem */
+    EMA_TIRE_SOLVER_CONTINUOUS = 2  /* closed form of the continuous model, sampled at the nodes */
+} ema_tire_solver;
+
 /* Parameters of the model (an `ema-tire-1` file holds them). All per unit circumferential length
  * of the tread belt unless said otherwise. Start from ema_tire_params_default(). */
 typedef struct ema_tire_params {
@@ -84,6 +92,16 @@ typedef struct ema_tire_params {
     int nonuniformity_order;              /* k, 1..EMA_TIRE_MAX_N (2) */
     double sensor_mass_kg;                /* accelerometer mass on tread and sidewall at 0 deg, kg,
                                              >= 0 (0.5) */
+    double nonuniformity_angle_deg;       /* theta_0 of the non-uniform mass
+                                             m_t (1 + a cos(k (theta - theta_0))), degrees,
+                                             finite (0) */
+    /* the model the parameters were identified with (ema-tire-1 "model" object), so that
+     * predictions use it unless told otherwise */
+    int has_model;                        /* 1 if recorded (ema tire fit records it), else 0 */
+    ema_tire_solver model_solver;         /* EMA_TIRE_SOLVER_CONTINUOUS: the closed form; _DFT or
+                                             _DENSE: the finite differences of model_segments */
+    int model_segments;                   /* N of the FD model, 3..EMA_TIRE_MAX_SEGMENTS_DFT;
+                                             0 for the continuous model */
 } ema_tire_params;
 
 /* Fill p with the reference GL073A 16.00R20 values at 790 kPa (see docs/tire-model.md). */
@@ -161,15 +179,33 @@ EMA_API ema_status ema_tire_fd_harmonic(const ema_tire_params *p, int n_segments
 EMA_API ema_status ema_tire_fd_spectrum(const ema_tire_params *p, int n_segments,
                                         double *f_same_hz, double *f_opposite_hz, ema_error *err);
 
-/* How ema_tire_modes() computes the modes. */
-typedef enum ema_tire_solver {
-    EMA_TIRE_SOLVER_DFT = 0,        /* FD model, per-harmonic 2x2 problems (exact, fast) */
-    EMA_TIRE_SOLVER_DENSE = 1,      /* FD model, assembled 2N x 2N generalized eigenproblem */
-    EMA_TIRE_SOLVER_CONTINUOUS = 2  /* closed form of the continuous model, sampled at the nodes */
-} ema_tire_solver;
+/* Node numbers: tread segment i is node 1 + i, sidewall mass i node 1001 + i (models of up to
+ * 1000 segments; above, ema_tire_sidewall_node0()). EMA_TIRE_MAX_SEGMENTS is the limit of the
+ * dense path (a 2N x 2N eigenproblem); the per-harmonic paths (DFT, continuous) go to
+ * EMA_TIRE_MAX_SEGMENTS_DFT, their mode sets as far as the shapes fit in memory
+ * (EMA_TIRE_MAX_SHAPE_BYTES). */
+enum { EMA_TIRE_TREAD_NODE0 = 1, EMA_TIRE_SIDEWALL_NODE0 = 1001, EMA_TIRE_MAX_SEGMENTS = 1000,
+       EMA_TIRE_MAX_SEGMENTS_DFT = 1000000 };
 
-/* Node numbers: tread segment i is node 1 + i, sidewall mass i node 1001 + i. */
-enum { EMA_TIRE_TREAD_NODE0 = 1, EMA_TIRE_SIDEWALL_NODE0 = 1001, EMA_TIRE_MAX_SEGMENTS = 1000 };
+/* Largest storage of the shapes of one mode set, bytes (n_modes x n_dof complex values). */
+#define EMA_TIRE_MAX_SHAPE_BYTES (4.0 * 1024 * 1024 * 1024)
+
+/* First node of the sidewall masses of a model of n_segments segments: 1001 up to 1000
+ * segments, else 10^d + 1 with 10^d the smallest power of ten above n_segments (10001 up to
+ * 9999 segments, ...), so that tread and sidewall nodes never meet. */
+EMA_API int ema_tire_sidewall_node0(int n_segments);
+
+/* Node of the rim's radial motion in mode sets of a model whose rim moves: 2001 up to 1000
+ * segments, else 2 (ema_tire_sidewall_node0() - 1) + 1. */
+EMA_API int ema_tire_rim_node(int n_segments);
+
+/* Largest segment count solver accepts: EMA_TIRE_MAX_SEGMENTS for the dense path,
+ * EMA_TIRE_MAX_SEGMENTS_DFT for the DFT and continuous paths. */
+EMA_API int ema_tire_max_segments(ema_tire_solver solver);
+
+/* Name of a solver ("dft", "dense", "continuous"), "?" if out of range; parse one (0 or -1). */
+EMA_API const char *ema_tire_solver_name(ema_tire_solver solver);
+EMA_API int ema_tire_solver_parse(const char *name, ema_tire_solver *solver);
 
 /* Modes of the model with n_segments segments and wavenumbers 0..max_wavenumber (-1: all,
  * N/2), sorted by frequency; a doublet (0 < n < N/2) gives two modes, cos(n theta) first, then
@@ -179,8 +215,9 @@ enum { EMA_TIRE_TREAD_NODE0 = 1, EMA_TIRE_SIDEWALL_NODE0 = 1001, EMA_TIRE_MAX_SE
  * phi^T M phi = 1 with M the lumped masses in kg ("mass-normalised"); the set has the points
  * table (part, angle). The continuous solver samples its closed-form shapes at the same nodes
  * and normalises them with the same M. out: new set, free with ema_mode_set_free().
- * Returns EMA_OK, EMA_EINVAL (p out of range, n_segments < 3 or > 1000, max_wavenumber > N/2),
- * EMA_ENOMEM, EMA_ENOCONV (eigensolver). */
+ * Returns EMA_OK, EMA_EINVAL (p out of range, n_segments < 3 or above
+ * ema_tire_max_segments(solver), max_wavenumber > N/2, shapes larger than
+ * EMA_TIRE_MAX_SHAPE_BYTES), EMA_ENOMEM, EMA_ENOCONV (eigensolver). */
 EMA_API ema_status ema_tire_modes(const ema_tire_params *p, int n_segments, ema_tire_solver solver,
                                   int max_wavenumber, ema_mode_set **out, ema_error *err);
 

@@ -85,6 +85,11 @@ typedef struct ema_tire_fit_lm_result {
                                                     NaN when m == p or J is singular */
     double covariance[EMA_TIRE_FIT_MAX_PAR * EMA_TIRE_FIT_MAX_PAR]; /* p x p column-major
                                                     covariance of x (NaN as above) */
+    int at_bound[EMA_TIRE_FIT_MAX_PAR];          /* ema_tire_fit_lm_bounded: 1 where x ends on a
+                                                    bound that the descent would cross; such a
+                                                    value is the bound, not an estimate: its
+                                                    std_error is NaN and the others are those of
+                                                    the remaining parameters (0 when unbounded) */
 } ema_tire_fit_lm_result;
 
 /* Minimise sum r_i(x)^2 from x (n_par entries, overwritten by the solution) with
@@ -98,6 +103,17 @@ typedef struct ema_tire_fit_lm_result {
 EMA_API ema_status ema_tire_fit_lm(ema_tire_fit_residual_fn residual, void *ctx, size_t n_par,
                                    size_t m_res, double *x, const ema_tire_fit_lm_config *cfg,
                                    ema_tire_fit_lm_result *res, ema_error *err);
+
+/* ema_tire_fit_lm within the box lower[j] <= x[j] <= upper[j] (finite, lower < upper): the start
+ * is projected into the box, each step is taken by the parameters not held at a bound (a
+ * parameter on a bound is held while the descent direction points out of the box) and projected
+ * onto the box. res->at_bound flags the parameters that end held. Same returns as
+ * ema_tire_fit_lm, and EMA_EINVAL for bounds out of range. */
+EMA_API ema_status ema_tire_fit_lm_bounded(ema_tire_fit_residual_fn residual, void *ctx,
+                                           size_t n_par, size_t m_res, double *x,
+                                           const double *lower, const double *upper,
+                                           const ema_tire_fit_lm_config *cfg,
+                                           ema_tire_fit_lm_result *res, ema_error *err);
 
 /* Standard errors at a given x without moving it (same definitions and returns as
  * ema_tire_fit_lm, iterations = 0). */
@@ -130,6 +146,13 @@ typedef struct ema_tire_measured_mode {
     int n;                   /* circumferential wavenumber ("sections"), 0..EMA_TIRE_MAX_N */
     double frequency_hz;     /* natural frequency, Hz, > 0 */
     double damping_ratio;    /* viscous damping ratio (0.0192 = 1.92 %), NaN if not given */
+    double frequency_uncertainty_hz; /* standard uncertainty of frequency_hz from the
+                                identification, Hz, > 0; NaN if not given (docs/diagnosis.md says
+                                what the diagnosis assumes then) */
+    int n_tread_points;      /* tread points of the shape it was classified from (they alias
+                                wavenumbers n, N - n, N + n ...), 0 if unknown (a table) */
+    double pattern_angle_deg; /* orientation phi of its tread pattern cos(n (theta - phi)),
+                                degrees in [0, 360 / n) (n > 0), NaN if unknown */
 } ema_tire_measured_mode;
 
 /* A table of measured modes. Owns modes; ema_tire_measured_alloc / ema_tire_measured_free. */
@@ -138,7 +161,8 @@ typedef struct ema_tire_measured {
     ema_tire_measured_mode *modes;
 } ema_tire_measured;
 
-/* Allocate a table of n_modes entries (family unknown, n = -1, damping NaN).
+/* Allocate a table of n_modes entries (family unknown, n = -1, damping, uncertainty and pattern
+ * angle NaN, n_tread_points 0).
  * Returns EMA_OK, EMA_ENOMEM. n_modes may be 0. */
 EMA_API ema_status ema_tire_measured_alloc(ema_tire_measured **out, size_t n_modes,
                                            ema_error *err);
@@ -147,13 +171,21 @@ EMA_API ema_status ema_tire_measured_alloc(ema_tire_measured **out, size_t n_mod
 EMA_API void ema_tire_measured_free(ema_tire_measured *m);
 
 /* Read measured modes from path ("-" is stdin): either a CSV table with a header naming the
- * columns family, sections, frequency_hz and optionally order and damping_pct (any order; '#'
- * comments and blank lines skipped), or an `ema-modes-1` file (recognised by a leading '{'),
- * whose modes are classified with ema_tire_mode_classify (modes that cannot be classified are
- * skipped). Errors name the file and line ("m.csv: line 4: frequency_hz \"x\": expected a number
+ * columns family, sections, frequency_hz and optionally order, damping_pct and
+ * frequency_uncertainty_hz (any order; '#' comments and blank lines skipped; an empty optional
+ * field is "not given"), or an `ema-modes-1` file (recognised by a leading '{'), whose modes are
+ * classified with ema_tire_mode_classify (modes that cannot be classified are skipped) and whose
+ * optional per-mode key frequency_uncertainty_hz is read (ema_tire_measured_read_uncertainty). Errors name the file and line ("m.csv: line 4: frequency_hz \"x\": expected a number
  * > 0"). Returns EMA_OK, EMA_EIO, EMA_EFORMAT, EMA_ENOMEM, EMA_ENODATA (no usable mode). */
 EMA_API ema_status ema_tire_measured_read(const char *path, ema_tire_measured **out,
                                           ema_error *err);
+
+/* Read the optional per-mode key frequency_uncertainty_hz (Hz, > 0) of the ema-modes-1 file path
+ * into the modes of m whose order is that mode's index; modes without the key keep their value.
+ * Returns EMA_OK, EMA_EIO, EMA_EFORMAT (not an ema-modes-1 file, a value that is not a number
+ * > 0: the detail names the mode). */
+EMA_API ema_status ema_tire_measured_read_uncertainty(ema_tire_measured *m, const char *path,
+                                                      ema_error *err);
 
 /* Outcome of the classification of one mode shape. */
 typedef struct ema_tire_classification {
@@ -165,6 +197,8 @@ typedef struct ema_tire_classification {
                                     sidewall angles (> 0 in phase, < 0 anti-phase); NaN if none */
     int n_tread;                 /* tread radial DOFs used */
     int n_sidewall;              /* sidewall radial DOFs used */
+    double pattern_angle_deg;    /* phi of the tread pattern cos(n (theta - phi)), degrees in
+                                    [0, 360 / n); NaN for n = 0 */
 } ema_tire_classification;
 
 /* Classify mode k of set from its shape: the shape is rotated to its most real form; the tread
@@ -263,7 +297,8 @@ EMA_API ema_tire_fit_config ema_tire_fit_config_default(void);
 typedef struct ema_tire_fit_result {
     ema_tire_params params;      /* the start parameters with the identified ones replaced; with
                                     measured damping, EMA_TIRE_DAMPING_MODAL with zeta_same /
-                                    zeta_opposite from the table and zeta0 their mean */
+                                    zeta_opposite from the table and zeta0 their mean; the model
+                                    recorded: continuous (has_model 1) */
     int n_free;                  /* identified parameters */
     int free_id[EMA_TIRE_FIT_N_PARAMS];        /* their ids, ascending */
     double value[EMA_TIRE_FIT_N_PARAMS];       /* identified value of free_id[i], its unit */
@@ -271,6 +306,9 @@ typedef struct ema_tire_fit_result {
                                                   order from the log-parameter error); NaN if not
                                                   available */
     double rel_std_error[EMA_TIRE_FIT_N_PARAMS]; /* std_error / value */
+    int at_bound[EMA_TIRE_FIT_N_PARAMS];       /* 1 where value[i] ends on a bound of the search
+                                                  box (the refinement is bounded by it): the
+                                                  value is the bound, not an estimate */
     double correlation[EMA_TIRE_FIT_N_PARAMS * EMA_TIRE_FIT_N_PARAMS]; /* n_free x n_free
                                                   column-major correlation of the estimates */
     double objective;            /* final sum over the fitted modes of ((f_model - f) / f)^2 */
