@@ -1,6 +1,10 @@
 # One cmocka program per library module (built as soon as its file exists), plus end-to-end CLI
 # tests (shell scripts in cli/) and the bad-input catalogue.
+# An independent virtual hammer test of the continuous tire (closed form, no libema): data that
+# `ema simulate` did not make (gen/ringgen.c; `ringgen --help`).
+ringgen = executable('ringgen', 'gen/ringgen.c', dependencies: [sndfile_dep, fftw_dep, m_dep])
 test_env = environment()
+test_env.set('EMA_RINGGEN', ringgen.full_path())
 test_env.set('CMOCKA_MESSAGE_OUTPUT', 'TAP')
 test_env.set('EMA_TEST_DATA', meson.current_source_dir() / 'data')
 test_env.set('EMA_SOURCE_ROOT', meson.project_source_root())
@@ -48,6 +52,7 @@ cli_tests = {
   'chain-tire': [['chain'], 900],
   'cli-diagnose': [['chain'], 900],
   'cli-mac-chain': [['chain'], 300],
+  'chain-ringgen': [['chain'], 300],
   'cli-report': [['cli'], 900],
   'cli-interrupt': [['cli'], 120],
 }
@@ -55,7 +60,7 @@ foreach name, spec : cli_tests
   script = 'cli' / name + '.sh'
   if fs.exists(script)
     test(name, sh, args: [files(script)], suite: spec[0], timeout: spec[1], protocol: 'tap',
-      env: test_env, depends: [ema_exe])
+      env: test_env, depends: [ema_exe, ringgen])
   endif
 endforeach
 # `meson test --setup valgrind --suite cli --suite bad-input`: every `ema` run of the CLI scripts
