@@ -47,6 +47,7 @@ cli_tests = {
   'cli-frf': [['cli'], 300],
   'cli-modes': [['cli'], 300],
   'cli-mac': [['cli'], 120],
+  'cli-uff': [['cli'], 120],
   'cli-tire': [['cli'], 600],
   'cli-tire-fit': [['cli'], 120],
   'chain-tire': [['chain'], 900],

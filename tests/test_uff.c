@@ -492,6 +492,69 @@ static void binary_big_endian_double_complex(void **state)
     remove(dir);
 }
 
+/* A 58b whose header counts 8 bytes per value whatever the type (pyuff writes num_pts x 8 for
+ * complex doubles and uneven pairs, then '    -1' right after the values, and reads by record
+ * 7): read by record 7, exactly, with one warning for the file. */
+static void binary_byte_count_of_other_writers(void **state)
+{
+    (void)state;
+    enum { N = 19 };
+    static unsigned char buf[8192];
+    size_t k = 0;
+    double want[2][2 * N];
+    for (int d = 0; d < 2; d++) {
+        k += header_58((char *)buf + k, sizeof buf - k, 1, 0, N * 8, 4, 6, N, 1, 4.0, 0.5, "g");
+        for (int i = 0; i < 2 * N; i++) {
+            want[d][i] = (d + 1) * (0.731 * i - 2.385) / (1.0 + i * i);
+            pack_f64(buf + k, want[d][i], 0);
+            k += 8;
+        }
+        k += (size_t)snprintf((char *)buf + k, sizeof buf - k, "    -1\n");
+    }
+    /* an uneven real function: N (x, y) pairs, 16 N bytes, counted as 8 N */
+    k += header_58((char *)buf + k, sizeof buf - k, 1, 0, N * 8, 1, 4, N, 0, 0, 0, "g");
+    for (int i = 0; i < N; i++, k += 16) {
+        pack_f64(buf + k, 1.5 * i * i, 0);
+        pack_f64(buf + k + 8, -0.25 * i, 0);
+    }
+    k += (size_t)snprintf((char *)buf + k, sizeof buf - k, "    -1\n");
+    ema_uff_file *f = NULL;
+    ema_error err;
+    assert_int_equal(ema_uff_parse("pyuff.uff", buf, k, &f, &err), EMA_OK);
+    assert_int_equal(f->n_58, 3);
+    assert_int_equal(f->n_warnings, 3);
+    assert_non_null(strstr(f->warning, "dataset 58 #1, line 2:"));
+    assert_non_null(strstr(f->warning, "declares 152 bytes"));
+    assert_non_null(strstr(f->warning, "needs 304"));
+    for (int d = 0; d < 2; d++) {
+        assert_int_equal(f->d58[d].n, N);
+        for (int i = 0; i < 2 * N; i++)
+            assert_true(f->d58[d].y[i] == want[d][i]);
+    }
+    assert_int_equal(f->d58[2].n, N);
+    for (int i = 0; i < N; i++) {
+        assert_true(f->d58[2].x[i] == 1.5 * i * i);
+        assert_true(f->d58[2].y[i] == -0.25 * i);
+    }
+    /* the FRF set says it once, with the count */
+    ema_frf_set *s = NULL;
+    assert_int_equal(ema_uff_frf_set_from_file("pyuff.uff", f, &s, &err), EMA_OK);
+    assert_int_equal(s->n_frf, 2);
+    assert_non_null(strstr(s->warning, "declares 152 bytes"));
+    assert_non_null(strstr(s->warning, "and 2 more datasets alike"));
+    ema_frf_set_free(s);
+    ema_uff_file_free(f);
+    /* a file the reader takes as it is carries no warning */
+    k = header_58((char *)buf, sizeof buf, 1, 0, N * 16, 4, 6, N, 1, 4.0, 0.5, "g");
+    memset(buf + k, 0, N * 16);
+    k += N * 16;
+    k += (size_t)snprintf((char *)buf + k, sizeof buf - k, "    -1\n");
+    assert_int_equal(ema_uff_parse("plain.uff", buf, k, &f, &err), EMA_OK);
+    assert_int_equal(f->n_warnings, 0);
+    assert_string_equal(f->warning, "");
+    ema_uff_file_free(f);
+}
+
 static void binary_single_both_orders(void **state)
 {
     (void)state;
@@ -655,13 +718,21 @@ static void malformed_binary_rejected(void **state)
 {
     (void)state;
     static unsigned char buf[2048];
-    /* byte count in the 58b header disagrees with record 7 */
+    /* byte count in the 58b header disagrees with record 7, and the values up to the dataset's
+     * end (60 bytes) match neither: the 4 blanks of '    -1' must not pass for values */
     size_t k = header_58((char *)buf, sizeof buf, 1, 0, 7 * 8, 4, 4, 8, 1, 0, 1, "g");
     memset(buf + k, 0, 64);
-    k += 56;
+    k += 60;
     k += (size_t)snprintf((char *)buf + k, sizeof buf - k, "    -1\n");
     const char *p1[] = {"bytes.uff: dataset 58 #1, line 2:", "declares 56 bytes", "needs 64", NULL};
     expect_format_error("bytes.uff", (char *)buf, k, EMA_EFORMAT, p1);
+    /* the header's count is right and record 7 wrong: the values end early */
+    k = header_58((char *)buf, sizeof buf, 1, 0, 8 * 8, 4, 4, 16, 1, 0, 1, "g");
+    memset(buf + k, 0, 64);
+    k += 64;
+    k += (size_t)snprintf((char *)buf + k, sizeof buf - k, "    -1\n");
+    const char *p1b[] = {"rec7.uff: dataset 58 #1, line 2:", "declares 64 bytes", "needs 128", NULL};
+    expect_format_error("rec7.uff", (char *)buf, k, EMA_EFORMAT, p1b);
     /* more bytes declared than the file holds */
     k = header_58((char *)buf, sizeof buf, 1, 0, 1000000 * 8, 4, 4, 1000000, 1, 0, 1, "g");
     memset(buf + k, 0, 64);
@@ -1147,6 +1218,7 @@ int main(void)
         cmocka_unit_test(fixture_modes_rotation),
         cmocka_unit_test(fixture_nodes_and_skipped),
         cmocka_unit_test(binary_big_endian_double_complex),
+        cmocka_unit_test(binary_byte_count_of_other_writers),
         cmocka_unit_test(binary_single_both_orders),
         cmocka_unit_test(ascii_quirks),
         cmocka_unit_test(malformed_input_rejected),

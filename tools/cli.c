@@ -38,6 +38,14 @@ void cli_prefix_error(ema_error *err, const char *file)
     memcpy(err->detail, buf, sizeof buf);
 }
 
+ema_status cli_read_frf_set(const char *cmd, const char *path, ema_frf_set **set, ema_error *err)
+{
+    ema_status st = ema_uff_read_frf_set(path, set, err);
+    if (!st && (*set)->warning[0])
+        cli_error(cmd, "%s: warning: %s", path, (*set)->warning);
+    return st;
+}
+
 int cli_usage(const char *cmd, const char *fmt, ...)
 {
     va_list ap;

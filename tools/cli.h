@@ -27,6 +27,10 @@ int cli_fail(const char *cmd, const ema_error *err);
 /* Put "file: " in front of the detail of err (its status text when the detail is empty). */
 void cli_prefix_error(ema_error *err, const char *file);
 
+/* ema_uff_read_frf_set, then "ema <cmd>: <path>: warning: ..." on stderr when the reader
+ * tolerated something in the file (set->warning). Returns its status. */
+ema_status cli_read_frf_set(const char *cmd, const char *path, ema_frf_set **set, ema_error *err);
+
 /* Usage error: "ema <cmd>: <msg>" and "Try 'ema <cmd> --help'."; returns EXIT_USAGE. */
 int cli_usage(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 

@@ -168,7 +168,7 @@ int cmd_diagnose(int argc, char **argv)
     ema_diagnose_result *res = NULL;
     if (frf_path) {
         ema_frf_set *set = NULL;
-        if (ema_uff_read_frf_set(frf_path, &set, &err))
+        if (cli_read_frf_set(cmd, frf_path, &set, &err))
             goto fail;
         if (camp_path) {
             ema_campaign *camp = NULL;

@@ -232,7 +232,7 @@ int cmd_modes(int argc, char **argv)
     int rc = EXIT_RUNTIME;
     if (campaign && ema_campaign_read(campaign, &camp, &err))
         goto fail;
-    if (ema_uff_read_frf_set(in, &set, &err))
+    if (cli_read_frf_set(CMD, in, &set, &err))
         goto fail;
     if (camp && ema_frf_set_set_points(set, camp->points, camp->n_points, &err))
         goto fail;

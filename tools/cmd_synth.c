@@ -90,7 +90,7 @@ int cmd_synth(int argc, char **argv)
     ema_frf_set *meas = NULL, *syn = NULL;
     double *lower = NULL, *upper = NULL;
     int *use = NULL, rc = EXIT_RUNTIME;
-    if (ema_modes_read(mpath, &ms, &err) || ema_uff_read_frf_set(fpath, &meas, &err))
+    if (ema_modes_read(mpath, &ms, &err) || cli_read_frf_set(CMD, fpath, &meas, &err))
         goto fail;
     if (ms->n_modes == 0) {
         cli_error(CMD, "%s: no mode", mpath);

@@ -222,6 +222,23 @@ static ema_status fail_at(parser *p, size_t line, const char *fmt, ...)
     return ema_fail(p->err, EMA_EFORMAT, "%s: line %zu: %s", p->name, line, msg);
 }
 
+/* Something the reader tolerated (the data resolved it): counted, the first one kept as text
+ * ("dataset 58 #1, line 2: ..."), so that a tool can say it once. */
+static void note_warning(parser *p, size_t line, const char *fmt, ...) EMA_PRINTF(3, 4);
+
+static void note_warning(parser *p, size_t line, const char *fmt, ...)
+{
+    if (p->f->n_warnings++ > 0)
+        return;
+    char msg[300];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    snprintf(p->f->warning, sizeof p->f->warning, "dataset %d #%zu, line %zu: %s", p->ds,
+             p->ds_index, line, msg);
+}
+
 static ema_status no_memory(parser *p)
 {
     return ema_fail(p->err, EMA_ENOMEM, "%s: dataset %d #%zu: out of memory", p->name, p->ds,
@@ -505,6 +522,25 @@ static ema_status expect_end(parser *p, const char *after)
 
 /* ---- dataset 58 / 58b ----------------------------------------------------------------------- */
 
+/* Whether the dataset closes exactly at byte q: at most one line end there, then the line
+ * '    -1' (as written, to the column) and a line end or the end of the file. Strict, so that
+ * bytes of values are never taken for the blanks of the closing line. */
+static int closes_at(const parser *p, size_t q)
+{
+    const unsigned char *b = p->c.buf;
+    size_t n = p->c.len;
+    if (q > n)
+        return 0;
+    if (q < n && b[q] == '\n')
+        q += 1;
+    else if (q + 1 < n && b[q] == '\r' && b[q + 1] == '\n')
+        q += 2;
+    if (n - q < 6 || memcmp(b + q, "    -1", 6) != 0)
+        return 0;
+    q += 6;
+    return q == n || b[q] == '\n' || b[q] == '\r';
+}
+
 static double get_f32(const unsigned char *b, int big)
 {
     uint32_t u = big ? ((uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | b[3])
@@ -664,14 +700,24 @@ static ema_status read_58(parser *p, text head, const char *after_num)
     size_t remaining = p->c.len - p->c.pos;
     size_t width = dbl ? 8 : 4;
     if (r.binary) {
-        if ((double)total * (double)width != bh[5])
-            return fail_at(p, head_line, "58b header declares %.0f bytes of values; record 7 "
-                           "(%zu %s%s values, %zu bytes each) needs %zu", bh[5], r.n,
-                           cplx ? "complex" : "real", r.even ? "" : " uneven", width,
-                           total * width);
-        if (bh[5] > (double)remaining)
-            return fail_at(p, rec7_line + 4, "58b values: %.0f bytes declared, only %zu left in "
-                           "the file", bh[5], remaining);
+        /* Some writers count the bytes of a complex value once (pyuff: num_pts x 8 for complex
+         * doubles) and read by record 7: when the values up to the dataset's end are exactly
+         * what record 7 declares, the header's count is the one in error. */
+        size_t need = total * width;
+        if ((double)need != bh[5]) {
+            if (need <= remaining && closes_at(p, p->c.pos + need))
+                note_warning(p, head_line, "58b header declares %.0f bytes of values where record "
+                             "7 (%zu %s%s values, %zu bytes each) needs %zu; the %zu bytes up to "
+                             "the dataset's end match record 7 and were read", bh[5], r.n,
+                             cplx ? "complex" : "real", r.even ? "" : " uneven", width, need, need);
+            else
+                return fail_at(p, head_line, "58b header declares %.0f bytes of values; record 7 "
+                               "(%zu %s%s values, %zu bytes each) needs %zu", bh[5], r.n,
+                               cplx ? "complex" : "real", r.even ? "" : " uneven", width, need);
+        }
+        if (need > remaining)
+            return fail_at(p, rec7_line + 4, "58b values: %zu bytes declared, only %zu left in "
+                           "the file", need, remaining);
     } else if (total > remaining / 2 + 1) {
         return fail_at(p, rec7_line, "record 7 declares %zu values (%zu numbers), more than the "
                        "%zu bytes left in the file can hold", r.n, total, remaining);

@@ -571,6 +571,11 @@ ema_status ema_uff_frf_set_from_file(const char *name, const ema_uff_file *f, em
         s->df_hz = r0->dx;
         s->type = type0;
         s->exp_window_tau_s = isnan(tau) ? 0.0 : tau;
+        if (f->n_warnings > 1)
+            snprintf(s->warning, sizeof s->warning, "%s (and %zu more datasets alike)", f->warning,
+                     f->n_warnings - 1);
+        else
+            ema_strlcpy(s->warning, f->warning, sizeof s->warning);
         k = 0;
         for (size_t i = 0; i < f->n_58; i++) {
             const ema_uff_58 *r = &f->d58[i];

@@ -63,6 +63,8 @@ check() {
     why="message lacks '$frag'"
   elif [ "$want" -eq 0 ] && [ -s "$W/stderr.txt" ] && [ -z "$frag" ]; then
     why="unexpected message"
+  elif [ "$want" -eq 0 ] && [ -n "$frag" ] && ! grep -qF -- "$frag" "$W/stderr.txt"; then
+    why="no message with '$frag'"
   elif [ "$before" != "$after" ]; then
     why="an input changed"
   elif [ -n "$(find "$W" -name '*.tmp.*')" ]; then
@@ -246,7 +248,7 @@ uff_case() {
   new_case
   cp "$src" "$W/in.uff"
   if [ "$rc" -eq 0 ]; then
-    check "$name" 0 modes "" "" out/m.json -- modes in.uff -q --order-max 20 -o out/m.json
+    check "$name" 0 modes "" "$frag" out/m.json -- modes in.uff -q --order-max 20 -o out/m.json
   else
     check "$name" "$rc" modes in.uff "$frag" -- modes in.uff -q --order-max 20 -o out/m.json
   fi
@@ -272,13 +274,25 @@ sed '9s/^         6       181/         6        -5/' "$B/frf.uff" > "$T/neg.uff"
 uff_case "negative declared value count" 1 "record 7" "$T/neg.uff"
 sed '9s/^         6       181/         9       181/' "$B/frf.uff" > "$T/type.uff"
 uff_case "unknown ordinate type" 1 "record 7" "$T/type.uff"
-# 58b: the header line carries the byte count of the data: claim more than there is.
+# 58b: the header line carries the byte count of the data. A wrong count is tolerated (with a
+# warning) only when the values up to the dataset's end are exactly what record 7 declares.
 sed '2s/^\( *58b *[0-9]* *[0-9]* *[0-9]* *\)\([0-9]*\)/\199\2/' "$B/frfb.uff" > "$T/bytes.uff"
-uff_case "58b byte count larger than the data" 1 "bytes" "$T/bytes.uff"
+uff_case "58b byte count larger than the data, values as record 7 says: read" 0 \
+  "in.uff: warning: dataset 58 #1, line 2: 58b header declares 992896 bytes" "$T/bytes.uff"
 sed '2s/^\( *58b *[0-9]* *[0-9]* *[0-9]* *\)\([0-9]*\)/\1999999999999/' "$B/frfb.uff" > "$T/hugebytes.uff"
-uff_case "58b absurd byte count" 1 "bytes" "$T/hugebytes.uff"
+uff_case "58b absurd byte count, values as record 7 says: read" 0 "declares 999999999999 bytes" \
+  "$T/hugebytes.uff"
 sed '2s/^\( *58b *[0-9]* *[0-9]* *[0-9]* *\)\([0-9]*\)/\1        100/' "$B/frfb.uff" > "$T/fewbytes.uff"
-uff_case "58b byte count smaller than the data" 1 "declares 100 bytes of values" "$T/fewbytes.uff"
+uff_case "58b byte count smaller than the data, values as record 7 says: read" 0 \
+  "declares 100 bytes of values where record 7 (181 complex values, 8 bytes each) needs 2896" "$T/fewbytes.uff"
+# record 7 one value short: the header's count and the values agree, record 7 does not
+python3 -c '
+import sys
+lines = open(sys.argv[1], "rb").read().split(b"\n")
+r7 = lines[8]
+lines[8] = r7[:10] + b"%10d" % (int(r7[10:20]) - 1) + r7[20:]
+open(sys.argv[2], "wb").write(b"\n".join(lines))' "$B/frfb.uff" "$T/rec7short.uff"
+uff_case "58b record 7 disagrees with the byte count and the values" 1 "needs" "$T/rec7short.uff"
 head -c 2000 "$B/frfb.uff" > "$T/trunc58b.uff"
 uff_case "58b values truncated by the end of the file" 1 "bytes declared, only" "$T/trunc58b.uff"
 printf '    -1\n    58\n' > "$T/stub.uff"

@@ -37,6 +37,8 @@ typedef struct ema_frf_set {
                                  ratio 1/(tau * omega_r), which identification removes. */
     size_t n_points;          /* entries in points (may be 0) */
     ema_point *points;        /* geometry of the nodes, if known (from a campaign); may be NULL */
+    char warning[400];        /* what the file reader tolerated, for the tools to say once (a
+                                 58b byte count that disagreed with record 7, ...); "" if none */
 } ema_frf_set;
 
 /* Allocate a set with zeroed arrays (coherence too when with_coherence is non-zero).

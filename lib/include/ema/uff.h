@@ -129,6 +129,10 @@ typedef struct ema_uff_file {
     ema_uff_node *nodes;
     size_t n_skipped;        /* datasets not interpreted, one note each */
     ema_uff_note *skipped;
+    size_t n_warnings;       /* datasets read although they deviate from the format in a way their
+                                data resolve (a 58b byte count that disagrees with record 7 while
+                                the values up to the dataset's end match record 7) */
+    char warning[352];       /* the first of them ("dataset 58 #1, line 2: ..."), "" if none */
 } ema_uff_file;
 
 /* Read a UFF file ("-" is stdin) into memory and parse it.
