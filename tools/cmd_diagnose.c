@@ -18,14 +18,18 @@ static void usage(FILE *out)
     fprintf(out,
             "Usage: ema diagnose --measured FILE [--frf FRF.uff] [--campaign C.json]\n"
             "                    [--effects a,b,...] [--params P.json] [--n-segments N]\n"
-            "                    [--seed S] -o DIAG.json [--md DIAG.md] [-q]\n"
+            "                    [--uncertainty-pct U] [--seed S] -o DIAG.json [--md DIAG.md] [-q]\n"
             "Identify the paper's tire model and every candidate extension on measured modes\n"
-            "(genetic algorithm + Levenberg-Marquardt), score them (RMS and largest error, AICc,\n"
-            "BIC, leave-one-mode-out error), and name the cause when one beats the baseline\n"
-            "decisively (AICc lower by 10 and cross-validated error 1.5 times lower).\n\n"
-            "  --measured FILE   CSV table (family, sections, frequency_hz) or ema-modes-1 file\n"
-            "                    (family and n classified from the shapes; a (family, n) found\n"
-            "                    twice is a split doublet)\n"
+            "(genetic algorithm + bounded Levenberg-Marquardt; m_t is the scale, m_s is identified\n"
+            "when there are enough modes), each mode weighed by its frequency uncertainty; score\n"
+            "them (RMS and largest error, AICc, BIC, leave-one-mode-out error) and name the cause\n"
+            "when one beats the baseline decisively (AICc lower by 10, cross-validated error 1.5\n"
+            "times lower) and moves a predicted frequency by more than its uncertainty.\n"
+            "Also the paper's procedure: both identified from the modes of n = 3..6, all predicted.\n\n"
+            "  --measured FILE   CSV table (family, sections, frequency_hz[, damping_pct,\n"
+            "                    frequency_uncertainty_hz]) or ema-modes-1 file (family and n\n"
+            "                    classified from the shapes; a (family, n) found twice is a\n"
+            "                    split doublet; optional per-mode frequency_uncertainty_hz)\n"
             "  --frf FRF.uff     FRFs (UFF 58): rim/tread response level, resonance levels and\n"
             "                    anti-resonances as further evidence\n"
             "  --campaign C.json campaign whose points name the parts (tread, sidewall, rim) of\n"
@@ -35,6 +39,8 @@ static void usage(FILE *out)
             "                    tangential-stiffness, nonuniformity, sensor-mass\n"
             "  --params P.json   start values and fixed parameters (default GL073A)\n"
             "  --n-segments N    fit the FD model of N segments instead of the continuous one\n"
+            "  --uncertainty-pct U  frequency uncertainty of a mode that states none, %% of\n"
+            "                    its frequency (default 0.1)\n"
             "  --seed S          genetic algorithm seed (default 1)\n"
             "  -o, --output F    ema-diagnosis-1 JSON ('-' = stdout)\n"
             "  --md F            Markdown report with the per-mode table\n"
@@ -74,13 +80,14 @@ static int is_modes_file(const char *path)
 
 int cmd_diagnose(int argc, char **argv)
 {
-    enum { O_MEAS = 256, O_FRF, O_CAMP, O_EFF, O_PAR, O_NSEG, O_SEED, O_MD };
+    enum { O_MEAS = 256, O_FRF, O_CAMP, O_EFF, O_PAR, O_NSEG, O_SEED, O_MD, O_UNC };
     static const struct option opts[] = {
         {"measured", required_argument, 0, O_MEAS}, {"frf", required_argument, 0, O_FRF},
         {"campaign", required_argument, 0, O_CAMP}, {"effects", required_argument, 0, O_EFF},
         {"params", required_argument, 0, O_PAR},    {"n-segments", required_argument, 0, O_NSEG},
         {"seed", required_argument, 0, O_SEED},     {"md", required_argument, 0, O_MD},
         {"output", required_argument, 0, 'o'},      {"quiet", no_argument, 0, 'q'},
+        {"uncertainty-pct", required_argument, 0, O_UNC},
         {"help", no_argument, 0, 'h'},              {0, 0, 0, 0}};
     const char *meas_path = NULL, *frf_path = NULL, *camp_path = NULL, *effects = NULL;
     const char *par_path = NULL, *out = NULL, *md = NULL;
@@ -99,9 +106,9 @@ int cmd_diagnose(int argc, char **argv)
         case O_PAR: par_path = optarg; break;
         case O_NSEG: {
             long v = strtol(optarg, &end, 10);
-            if (end == optarg || *end || (v != 0 && (v < 3 || v > EMA_TIRE_MAX_SEGMENTS)))
+            if (end == optarg || *end || (v != 0 && (v < 3 || v > EMA_TIRE_MAX_SEGMENTS_DFT)))
                 return cli_usage(cmd, "--n-segments '%s': expected 0 or 3..%d", optarg,
-                                 EMA_TIRE_MAX_SEGMENTS);
+                                 EMA_TIRE_MAX_SEGMENTS_DFT);
             cfg.n_segments = (int)v;
             break;
         }
@@ -113,6 +120,16 @@ int cmd_diagnose(int argc, char **argv)
             break;
         }
         case O_MD: md = optarg; break;
+        case O_UNC: {
+            double v = strtod(optarg, &end);
+            if (end == optarg || *end || !(v > 0 && v <= 10))
+                return cli_usage(cmd, "--uncertainty-pct '%s': expected a number in (0, 10]",
+                                 optarg);
+            cfg.uncertainty_default = v / 100.0;
+            if (cfg.uncertainty_min > cfg.uncertainty_default)
+                cfg.uncertainty_min = cfg.uncertainty_default;
+            break;
+        }
         case 'o': out = optarg; break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
@@ -155,6 +172,10 @@ int cmd_diagnose(int argc, char **argv)
             return cli_fail(cmd, &err);
         ema_status ms_st = ema_diagnose_measured_from_modes(ms, &cfg.start, &meas, NULL, &err);
         ema_mode_set_free(ms);
+        if (ms_st == EMA_OK && (ms_st = ema_tire_measured_read_uncertainty(meas, meas_path, &err))) {
+            ema_tire_measured_free(meas);
+            return cli_fail(cmd, &err);
+        }
         if (ms_st) {
             cli_error(cmd, "%s: %s", meas_path, ema_error_detail(&err));
             return EXIT_RUNTIME;
@@ -216,8 +237,19 @@ int cmd_diagnose(int argc, char **argv)
                 printf(" %s = %.4g", pi->symbol, cd->effect_value);
             printf("\n");
         }
-        printf("best: %s\n%s\n", ema_tire_effect_name(res->cand[res->best].effect),
-               res->evidence);
+        printf("best: %s\n", ema_tire_effect_name(res->cand[res->best].effect));
+        const ema_diagnose_candidate *cb = &res->cand[res->best];
+        printf("free parameters of %s:", ema_tire_effect_name(cb->effect));
+        for (int j = 0; j < cb->n_free; j++) {
+            const char *nm = cb->free_id[j] == EMA_DIAGNOSE_PARAM_EFFECT
+                                 ? ema_tire_effect_param(cb->effect)->symbol
+                                 : ema_tire_fit_param_name(cb->free_id[j]);
+            if (cb->at_bound[j])
+                printf(" %s = %.4g (at a bound)", nm, cb->value[j]);
+            else
+                printf(" %s = %.4g +- %.2g", nm, cb->value[j], cb->std_error[j]);
+        }
+        printf("\n%s\n", res->evidence);
     }
     rc = 0;
     goto done;

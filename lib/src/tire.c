@@ -238,14 +238,14 @@ ema_status ema_tire_effect_check(const ema_tire_params *p, ema_error *err)
 }
 
 static const ema_tire_effect_param_info pinfo[EMA_TIRE_EFFECT_COUNT] = {
-    {NULL, NULL, 0, 0},
-    {"sidewall_mass_spread", "mu", 0.01, 1.0},
-    {"sidewall_shear_n", "G_s", 1e2, 1e7},
-    {"hub_stiffness_n_per_m", "k_hub", 1e5, 1e10},
-    {"tread_shear_stiffness_n", "kappa_GA", 1e3, 1e8},
-    {"tangential_stiffness_n_per_m2", "k_t", 1e3, 1e8},
-    {"nonuniformity_amplitude", "a", 1e-3, 0.5},
-    {"sensor_mass_kg", "m_a", 1e-3, 20.0},
+    {NULL, NULL, 0, 0, 0},
+    {"sidewall_mass_spread", "mu", 0.01, 1.0, 1},
+    {"sidewall_shear_n", "G_s", 1.0, 1e7, 0},
+    {"hub_stiffness_n_per_m", "k_hub", 1e5, 1e10, 0},
+    {"tread_shear_stiffness_n", "kappa_GA", 1e3, 1e8, 0},
+    {"tangential_stiffness_n_per_m2", "k_t", 1e3, 1e8, 0},
+    {"nonuniformity_amplitude", "a", 1e-3, 0.5, 0},
+    {"sensor_mass_kg", "m_a", 1e-3, 20.0, 0},
 };
 
 const ema_tire_effect_param_info *ema_tire_effect_param(ema_tire_effect e)

@@ -60,6 +60,7 @@ ema_status ema_tire_measured_alloc(ema_tire_measured **out, size_t n_modes, ema_
         m->modes[i].frequency_uncertainty_hz = NAN;
         m->modes[i].n_tread_points = 0;
         m->modes[i].pattern_angle_deg = NAN;
+        m->modes[i].band_hz[0] = m->modes[i].band_hz[1] = 0.0;
     }
     *out = m;
     return EMA_OK;
@@ -192,6 +193,7 @@ static ema_status read_csv(FILE *fp, const char *path, ema_tire_measured **out, 
         m.frequency_uncertainty_hz = NAN;
         m.n_tread_points = 0;
         m.pattern_angle_deg = NAN;
+        m.band_hz[0] = m.band_hz[1] = 0.0;
         const char *fs = fields[col[C_FAMILY]];
         if (ema_tire_family_parse(fs, &m.family) != 0) {
             st = ema_fail(err, EMA_EFORMAT, "%s: line %ld: family \"%s\": expected "
@@ -440,6 +442,8 @@ ema_status ema_tire_mode_classify(const ema_mode_set *set, size_t k, int n_max,
     if (c.n > 0) { /* sum w_j e^{-i n theta_j} of cos(n (theta - phi)) has the phase -n phi */
         double period = 360.0 / c.n, phi = -carg(cbest) * (180.0 / M_PI) / c.n;
         c.pattern_angle_deg = fmod(fmod(phi, period) + period, period);
+        if (c.pattern_angle_deg >= period * (1.0 - 1e-12))
+            c.pattern_angle_deg = 0.0;
     }
     /* tread harmonic at the sidewall angles, and the least-squares sidewall/tread ratio */
     double amp = (c.n == 0 ? 1.0 : 2.0) * cabs(cbest) / nt, sww = 0.0, swv = 0.0;
@@ -534,6 +538,24 @@ static size_t classify_all(const ema_mode_set *set, ema_tire_family *fam, int *w
         }
         ord[j] = k;
         fam0[k] = fam[k], wn0[k] = wn[k], active[k] = wn[k] >= 0;
+    }
+    /* one pole found twice (in both patterns of its harmonic: same family and n, alike tread
+     * shapes, frequencies within 0.05 %) is one mode: the later copy leaves. The two members of
+     * a split doublet are orthogonal and stay; aliased wavenumbers near the sidewall resonance
+     * (n and N - n, alike on the tread) are further apart. */
+    for (size_t q = 1; q < nm; q++) {
+        size_t k = ord[q];
+        double fk = set->modes[k].frequency_hz;
+        for (size_t p = q; p-- > 0 && active[k];) {
+            size_t j = ord[p];
+            if (fk - set->modes[j].frequency_hz > 5e-4 * fk)
+                break;
+            if (active[j] && fam0[j] == fam0[k] && wn0[j] == wn0[k] &&
+                tread_mac(set, &set->modes[j], &set->modes[k]) > 0.8) {
+                active[k] = 0;
+                wn[k] = -1;
+            }
+        }
     }
     for (;;) {
         /* folding: of two alike modes of one family and n, the higher is N - n when it lies at
@@ -653,6 +675,8 @@ ema_status ema_tire_measured_from_modes(const ema_mode_set *set, ema_tire_measur
                                    mo->damping_ratio < 1
                                ? mo->damping_ratio
                                : NAN;
+        m->band_hz[0] = set->band_hz[0];
+        m->band_hz[1] = set->band_hz[1];
         ema_tire_classification cl;
         if (ema_tire_mode_classify(set, k, 0, &cl, NULL) == EMA_OK && cl.n >= 0) {
             m->n_tread_points = cl.n_tread;

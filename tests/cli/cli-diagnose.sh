@@ -1,187 +1,166 @@
 #!/bin/bash
-# Hidden effects through the whole chain: for each case a tire model with one candidate effect
-# (or none) is written as an ema-tire-1 file, `ema simulate` records a virtual hammer test of it
-# with sensor noise, `ema frf` and `ema modes` identify the modes from the recordings, and
-# `ema diagnose` (which sees only the identified modes, the FRFs and the campaign) must name the
-# hidden effect with its parameter within 10 % of the hidden value; without an effect it must
-# keep the baseline. Prints TAP.
+# Hidden effects through the default chain, on campaigns that `ema simulate` at its defaults does
+# not make: `ema frf` -> `ema modes --wavenumber` -> `ema diagnose` (continuous model, GL073A
+# start values: neither the truth's model nor its masses). Prints TAP.
 #
-# Settings shared by the cases, and why:
-# - the stiffnesses of the simulated tire are moved away from the diagnosis' start values
-#   (EI +21 %, T -5 %, k1 -12 %, k2 +7 %), so that the fit has to find them;
-# - Rayleigh damping of 0.8-1.1 % (0.4 times the GL073A defaults): at the default 2-2.6 % the
-#   half-power bandwidths of the opposite-direction modes (10 Hz at 200 Hz) exceed their spacing,
-#   and the identified shapes mix neighbouring wavenumbers so that they cannot be classified
-#   (the last cases run at the default damping with the identification per wavenumber);
-# - one hit per tread point, 34 points, 50 dB SNR: the chain of a case takes about 3 s of CPU;
-# - modes are identified in two bands, 30-152 Hz and 198-312 Hz (order 30), merged into one
-#   ema-modes-1 file: between them lie the sidewall cluster of same-direction n >= 9 modes
-#   (160-175 Hz, 0.1-2 % apart) and the opposite-direction n = 0..5 (within 190 +- 7 Hz), which
-#   the modal stage does not separate;
-# - the diagnosis fits the finite-difference model of the simulated tire (--n-segments 102).
-# The responses are at 0 degrees, where the sin(n theta) member of each doublet has a node: no
-# split doublet is measured, and nonuniformity and sensor-mass are found from the shifts of the
-# cos(n theta) members; the rim channel (a moving rim or noise) separates rim-flexibility from
-# nonuniformity, which both move only n = 1.
-# The modal stage separates modes at least about 0.5 % apart (docs/modal.md): the strengths are
-# chosen so that the hidden effect moves the identified modes by many times the identification
-# error (0.01-0.2 %).
+# The campaigns:
+# - tests/gen/ringgen (an independent generator of the continuous tire, written without libema):
+#   the paper's model with other masses and stiffnesses (m_s / m_t = 0.66 against the start's
+#   0.40), without circumferential sidewall coupling (baseline) or with it (G_s = 4.6e4 N),
+#   2-4 % non-proportional damping, float WAV, several seeds and SNRs;
+# - `ema simulate` with the same masses on 1020 segments (510 for the non-symmetric
+#   nonuniformity, which takes the dense path), 35-55 dB, one hit per point, its processing block
+#   without the exponential window, each of the other effects (the distributed sidewall mass on a
+#   heavy sidewall, m_s = 25 kg/m: on the lighter one a lumped mass of half the weight stands in
+#   for it within 0.1 %, docs/diagnosis.md).
+# Every campaign has 34 tread points: same-direction n = 12..34 alias onto one another near the
+# sidewall resonance, and the diagnosis must not take their bias for an effect.
+# Checks: the baseline campaigns keep the baseline (no false positive) with the baseline's
+# parameters within 3 standard errors of the truth; each hidden effect is named, with its
+# parameter and m_s within 3 standard errors, and a truth inside the named candidate's family
+# fits to <= 0.3 % RMS. The sensor mass is left out: a 0.5 kg point mass couples the harmonics
+# that the per-wavenumber identification separates, and its first-order model misses the dense
+# model's shifts (docs/diagnosis.md, "Known limits").
 set -u
 . "$(dirname "$0")/tap.sh"
+gen=${EMA_RINGGEN:?EMA_RINGGEN must name the ringgen binary}
 [ -z "${KEEP_WORK:-}" ] || { trap - EXIT; echo "# work folder $WORK"; }
 
-# make_params OUT EFFECT_JSON: the default model with moved stiffnesses, the damping above and
-# the effect object EFFECT_JSON ("" = none)
-make_params() {
-    $EMA tire params --default -o "$WORK/default.json" || return 1
-    python3 - "$WORK/default.json" "$1" "$2" "$DAMPING" <<'EOF'
-import json, sys
-p = json.load(open(sys.argv[1]))
-p["bending_stiffness_n_m2"] *= 1.21
-p["tension_n"] *= 0.95
-p["k1_n_per_m2"] *= 0.88
-p["k2_n_per_m2"] *= 1.07
-d = p["damping"]
-d["alpha_per_s"] *= float(sys.argv[4])
-d["beta_s"] *= float(sys.argv[4])
-if sys.argv[3]:
-    p["effect"] = json.loads(sys.argv[3])
-json.dump(p, open(sys.argv[2], "w"), indent=1)
-EOF
-}
+# the truth's masses and stiffnesses (ringgen options; the same in the simulate parameter files)
+MS=13.3 K1=8.8e6 K2=4.2e6 EI=40 T=1.66e5
 
-# check_diagnosis DIAG.json EXPECTED KEY VALUE: best == EXPECTED and, unless EXPECTED is the
-# baseline, the named candidate's parameter KEY within 10 % of VALUE
+# check_diagnosis DIAG.json EXPECTED KEY VALUE TRUTH.json: best == EXPECTED; the named candidate
+# (or the baseline) fits to <= 0.3 % RMS with its parameters within 3 standard errors of the truth
 check_diagnosis() {
-    python3 - "$@" <<'EOF'
-import json, sys
+    python3 - "$@" <<'PY'
+import json, math, sys
 d = json.load(open(sys.argv[1]))
 want, key, value = sys.argv[2], sys.argv[3], float(sys.argv[4])
-best = d["best"]
+truth = json.load(open(sys.argv[5]))
 cand = {c["name"]: c for c in d["candidates"]}
 print("best %s; baseline rms %.3f %%, %d modes, %d split" % (
-    best, d["baseline"]["rms_error_pct"], len(d["modes"]), d.get("n_split_doublets", 0)))
+    d["best"], d["baseline"]["rms_error_pct"], len(d["modes"]), d.get("n_split_doublets", 0)))
 for c in d["candidates"]:
     if c["name"] != "baseline" and c["fitted"]:
-        print("  %-26s dAICc %+8.1f cv %.3f %% %s = %.4g" % (
-            c["name"], c["delta_aicc"], c["cv_rms_error_pct"], c["effect_param_key"],
-            c["params"][[k for k in c["params"] if k not in ("EI", "T", "k1", "k2")][0]]))
-if best != want:
-    print("named %s, hidden %s" % (best, want))
-    sys.exit(1)
-if want == "baseline":
-    sys.exit(0)
+        print("  %-26s dAICc %+8.1f cv %.3f %% shift %.1f sigma %s" % (
+            c["name"], c["delta_aicc"], c["cv_rms_error_pct"], c["max_shift_sigma"],
+            " ".join("%s=%.4g" % kv for kv in c["params"].items() if kv[0] not in ("m_t",))))
+ok = d["best"] == want
+if not ok:
+    print("named %s, hidden %s" % (d["best"], want))
 c = cand[want]
-sym = [k for k in c["params"] if k not in ("EI", "T", "k1", "k2")][0]
-got = c["params"][sym]
-err = got / value - 1
-print("%s: %s = %.5g, hidden %.5g, error %+.2f %%" % (want, key, got, value, 100 * err))
-sys.exit(0 if abs(err) <= 0.10 else 1)
-EOF
+print("%s: rms %.3f %%, max %.3f %%" % (want, c["rms_error_pct"], c["max_error_pct"]))
+if c["rms_error_pct"] > 0.3:
+    print("  rms above 0.3 %"); ok = False
+checks = {"m_s": truth["sidewall_mass_kg_per_m"], "k1": truth["k1_n_per_m2"],
+          "T": truth["tension_n"]}
+if want != "baseline":
+    sym = [k for k in c["params"] if k not in ("EI", "T", "k1", "k2", "m_s", "m_t")][0]
+    checks[sym] = value
+for k, t in checks.items():
+    v, se = c["params"][k], c["std_errors"].get(k)
+    if se is None:  # held at the end of its own range (mu = 1): must be the truth
+        z = 0.0 if abs(v - t) <= 1e-6 * abs(t) else float("inf")
+    else:
+        z = (v - t) / se
+    print("  %s = %.5g +- %s, truth %.5g, z = %+.2f" % (k, v, "%.3g" % se if se else "-", t, z))
+    if not abs(z) <= 3.0:
+        ok = False
+sys.exit(0 if ok else 1)
+PY
 }
 
-# merge_modes OUT IN...: one ema-modes-1 set of the modes of several bands (same points)
-merge_modes() {
-    python3 - "$@" <<'EOF'
-import json, sys
-sets = [json.load(open(f)) for f in sys.argv[2:]]
-out = sets[0]
-out["modes"] = sorted((m for s in sets for m in s["modes"]), key=lambda m: m["frequency_hz"])
-for i, m in enumerate(out["modes"]):
-    m["index"] = i + 1
-out["band_hz"] = [min(s["band_hz"][0] for s in sets), max(s["band_hz"][1] for s in sets)]
-json.dump(out, open(sys.argv[1], "w"), indent=1)
-EOF
-}
-
-# identify DIR: DIR/modes.json from DIR/frf.uff, in the two bands or per wavenumber ($MODES)
-identify() {
-    if [ "$MODES" = wavenumber ]; then
+# chain DIR: DIR/frf.uff, DIR/modes.json, DIR/diag.json from DIR/camp/campaign.json
+chain() {
+    $EMA frf "$1/camp/campaign.json" -o "$1/frf.uff" -q &&
         $EMA modes "$1/frf.uff" --campaign "$1/camp/campaign.json" --wavenumber \
-            -o "$1/modes.json" -q
-    else
-        $EMA modes "$1/frf.uff" --campaign "$1/camp/campaign.json" --band "$BAND_LO" \
-            --order-max 30 -o "$1/modes-lo.json" -q &&
-            $EMA modes "$1/frf.uff" --campaign "$1/camp/campaign.json" --band "$BAND_HI" \
-                --order-max 30 -o "$1/modes-hi.json" -q &&
-            merge_modes "$1/modes.json" "$1/modes-lo.json" "$1/modes-hi.json"
-    fi
+            -o "$1/modes.json" -q &&
+        $EMA diagnose --measured "$1/modes.json" --frf "$1/frf.uff" \
+            --campaign "$1/camp/campaign.json" -o "$1/diag.json" --md "$1/diag.md" -q
 }
 
-# run_case NAME EFFECT_JSON EXPECTED KEY VALUE [SIMULATE OPTIONS...]
-run_case() {
-    local name=$1 effect=$2 want=$3 key=$4 value=$5
-    shift 5
-    if [ -n "${CASES:-}" ] && [[ ",$CASES," != *",$name,"* ]]; then return; fi
-    local d="$WORK/$name" t0=$SECONDS log
-    mkdir -p "$d"
-    log="$d/log"
-    if ! make_params "$d/p.json" "$effect" >"$log" 2>&1; then
-        not_ok "$name: parameter file" "$(cat "$log")"
-        return
-    fi
-    if ! { $EMA simulate --params "$d/p.json" -o "$d/camp" --hits 1 --seed "${SEED:-7}" -q "$@" &&
-           $EMA frf "$d/camp/campaign.json" -o "$d/frf.uff" -q &&
-           identify "$d"  &&
-           $EMA diagnose --measured "$d/modes.json" --frf "$d/frf.uff" \
-               --campaign "$d/camp/campaign.json" --n-segments 102 -o "$d/diag.json" \
-               --md "$d/diag.md" -q; } >"$log" 2>&1; then
-        not_ok "$name: chain simulate -> frf -> modes -> diagnose" "$(cat "$log")"
-        return
-    fi
-    if check_diagnosis "$d/diag.json" "$want" "$key" "$value" >"$log" 2>&1; then
-        ok "$name: diagnosis names $want$( [ "$want" = baseline ] || echo ", $key within 10 %")"
+# report NAME WANT KEY VALUE DIR T0
+report() {
+    local name=$1 want=$2 key=$3 value=$4 d=$5 t0=$6 what
+    what="$name: diagnosis names $want$( [ "$want" = baseline ] || echo ", $key") within 3 standard errors, rms <= 0.3 %"
+    if check_diagnosis "$d/diag.json" "$want" "$key" "$value" "$d/truth.json" >"$d/check" 2>&1; then
+        ok "$what"
     else
-        not_ok "$name: diagnosis names $want$( [ "$want" = baseline ] || echo ", $key within 10 %")"
+        not_ok "$what"
     fi
-    sed 's/^/# /' "$log"
+    sed 's/^/# /' "$d/check"
     echo "# $name: chain $((SECONDS - t0)) s"
 }
 
-BAND_LO=30:152
-BAND_HI=198:312
-DAMPING=0.4
-MODES=bands
-run_case none "" baseline - 0
-run_case sidewall-distributed-mass \
-    '{"name": "sidewall-distributed-mass", "sidewall_mass_spread": 0.6}' \
-    sidewall-distributed-mass sidewall_mass_spread 0.6
-run_case sidewall-shear-coupling '{"name": "sidewall-shear-coupling", "sidewall_shear_n": 4e4}' \
-    sidewall-shear-coupling sidewall_shear_n 4e4
-run_case rim-flexibility '{"name": "rim-flexibility", "hub_stiffness_n_per_m": 3e7}' \
-    rim-flexibility hub_stiffness_n_per_m 3e7
-run_case tread-rotary-inertia \
-    '{"name": "tread-rotary-inertia", "tread_shear_stiffness_n": 2e4}' \
-    tread-rotary-inertia tread_shear_stiffness_n 2e4
-run_case tangential-stiffness \
-    '{"name": "tangential-stiffness", "tangential_stiffness_n_per_m2": 2e6}' \
-    tangential-stiffness tangential_stiffness_n_per_m2 2e6
-run_case nonuniformity '{"name": "nonuniformity", "nonuniformity_amplitude": 0.1}' \
-    nonuniformity nonuniformity_amplitude 0.1
-run_case sensor-mass '{"name": "sensor-mass", "sensor_mass_kg": 0.5}' \
-    sensor-mass sensor_mass_kg 0.5
+# ringgen_case NAME WANT SEED SNR [RINGGEN OPTIONS]
+ringgen_case() {
+    local name=$1 want=$2 seed=$3 snr=$4 d="$WORK/$1" t0=$SECONDS
+    shift 4
+    if [ -n "${CASES:-}" ] && [[ ",$CASES," != *",$name,"* ]]; then return; fi
+    mkdir -p "$d"
+    if ! { "$gen" campaign -o "$d/camp" --ms $MS --k1 $K1 --k2 $K2 --ei $EI --tension $T \
+               --seed "$seed" --snr-db "$snr" --band 20:320 "$@" && chain "$d"; } >"$d/log" 2>&1; then
+        not_ok "$name: chain ringgen -> frf -> modes -> diagnose" "$(tail -3 "$d/log")"
+        return
+    fi
+    python3 - "$d/camp/params.json" "$d/truth.json" "$@" <<'PY'
+import json, sys
+p = json.load(open(sys.argv[1]))
+json.dump(p, open(sys.argv[2], "w"))
+PY
+    report "$name" "$want" sidewall_shear_n 4.6e4 "$d" "$t0"
+}
 
-# The same at the GL073A damping (2-3.5 %), the modes identified per circumferential wavenumber
-# over the whole band (ema modes --wavenumber), which separates what the bands above leave out.
-# The sensor mass is left out: a 0.5 kg point mass at the accelerometer is far from
-# axisymmetric, and the harmonics it couples are not identified apart (docs/diagnosis.md).
-DAMPING=1.0
-MODES=wavenumber
-run_case none@damped "" baseline - 0
-run_case sidewall-distributed-mass@damped \
-    '{"name": "sidewall-distributed-mass", "sidewall_mass_spread": 0.6}' \
-    sidewall-distributed-mass sidewall_mass_spread 0.6
-run_case sidewall-shear-coupling@damped \
-    '{"name": "sidewall-shear-coupling", "sidewall_shear_n": 4e4}' \
-    sidewall-shear-coupling sidewall_shear_n 4e4
-run_case rim-flexibility@damped '{"name": "rim-flexibility", "hub_stiffness_n_per_m": 3e7}' \
-    rim-flexibility hub_stiffness_n_per_m 3e7
-run_case tread-rotary-inertia@damped \
-    '{"name": "tread-rotary-inertia", "tread_shear_stiffness_n": 2e4}' \
-    tread-rotary-inertia tread_shear_stiffness_n 2e4
-run_case tangential-stiffness@damped \
+# simulate_case NAME EFFECT_JSON WANT VALUE SEGMENTS SEED SNR [M_S]
+simulate_case() {
+    local name=$1 effect=$2 want=$3 value=$4 seg=$5 seed=$6 snr=$7 ms=${8:-$MS} d="$WORK/$1" t0=$SECONDS
+    if [ -n "${CASES:-}" ] && [[ ",$CASES," != *",$name,"* ]]; then return; fi
+    mkdir -p "$d"
+    if ! { $EMA tire params --default -o "$d/default.json" &&
+           python3 - "$d/default.json" "$d/truth.json" "$effect" $ms $K1 $K2 $EI $T <<'PY'
+import json, sys
+p = json.load(open(sys.argv[1]))
+for k, v in zip(("sidewall_mass_kg_per_m", "k1_n_per_m2", "k2_n_per_m2",
+                 "bending_stiffness_n_m2", "tension_n"), sys.argv[4:9]):
+    p[k] = float(v)
+p["effect"] = json.loads(sys.argv[3])
+json.dump(p, open(sys.argv[2], "w"), indent=1)
+PY
+           $EMA simulate --params "$d/truth.json" -o "$d/camp" --segments "$seg" --hits 1 \
+               --seed "$seed" --snr-db "$snr" -q &&
+           python3 - "$d/camp/campaign.json" <<'PY'
+import json, sys
+c = json.load(open(sys.argv[1]))
+c["processing"].pop("exp_window_end", None)  # no exponential window
+json.dump(c, open(sys.argv[1], "w"), indent=1)
+PY
+           chain "$d"; } >"$d/log" 2>&1; then
+        not_ok "$name: chain simulate -> frf -> modes -> diagnose" "$(tail -3 "$d/log")"
+        return
+    fi
+    report "$name" "$want" "its parameter" "$value" "$d" "$t0"
+}
+
+# baseline campaigns of the continuous tire: no false positive
+ringgen_case baseline-seed5 baseline 5 45
+ringgen_case baseline-seed6 baseline 6 35
+ringgen_case baseline-seed7 baseline 7 55
+# the truth inside a candidate's family: recovered
+ringgen_case shear-seed5 sidewall-shear-coupling 5 45 --gs 4.6e4
+ringgen_case shear-seed8 sidewall-shear-coupling 8 40 --gs 4.6e4
+# the other effects
+simulate_case sidewall-distributed-mass \
+    '{"name": "sidewall-distributed-mass", "sidewall_mass_spread": 1.0}' \
+    sidewall-distributed-mass 1.0 1020 3 45 25
+simulate_case rim-flexibility '{"name": "rim-flexibility", "hub_stiffness_n_per_m": 3e7}' \
+    rim-flexibility 3e7 1020 4 50
+simulate_case tread-rotary-inertia \
+    '{"name": "tread-rotary-inertia", "tread_shear_stiffness_n": 1e4}' \
+    tread-rotary-inertia 1e4 1020 3 45
+simulate_case tangential-stiffness \
     '{"name": "tangential-stiffness", "tangential_stiffness_n_per_m2": 2e6}' \
-    tangential-stiffness tangential_stiffness_n_per_m2 2e6
-run_case nonuniformity@damped '{"name": "nonuniformity", "nonuniformity_amplitude": 0.1}' \
-    nonuniformity nonuniformity_amplitude 0.1
+    tangential-stiffness 2e6 1020 5 40
+simulate_case nonuniformity \
+    '{"name": "nonuniformity", "nonuniformity_amplitude": 0.1, "nonuniformity_angle_deg": 30}' \
+    nonuniformity 0.1 510 3 45
 finish

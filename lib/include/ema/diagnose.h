@@ -1,8 +1,10 @@
 /* Diagnosis of the tire model against measured modes: every candidate extension
  * (ema/tire_effects.h) is identified on the measured frequencies with the genetic algorithm and
- * Levenberg-Marquardt of ema/tire_fit.h, scored by per-mode errors, AICc, BIC and a
- * leave-one-mode-out cross-validated error, and named only when it beats the paper's model
- * decisively. See docs/diagnosis.md. */
+ * the bounded Levenberg-Marquardt of ema/tire_fit.h, each mode weighed by its frequency
+ * uncertainty; candidates are scored by per-mode errors, the likelihood (AICc, BIC) and a
+ * leave-one-mode-out cross-validated error, and one is named only when it beats the paper's model
+ * decisively and changes some predicted frequency by more than its uncertainty. See
+ * docs/diagnosis.md. */
 #ifndef EMA_DIAGNOSE_H
 #define EMA_DIAGNOSE_H
 
@@ -21,13 +23,25 @@ typedef struct ema_diagnose_config {
     ema_tire_params start;     /* start values of the identified stiffnesses (EI, T, k1, k2), the
                                   fixed masses and the fixed effect parameters (GL073A defaults) */
     int n_segments;            /* model of the fit: 0 = continuous (0), else FD symbols of N
-                                  segments, 3..EMA_TIRE_MAX_SEGMENTS */
+                                  segments, 3..EMA_TIRE_MAX_SEGMENTS_DFT */
     int generations;           /* genetic algorithm generations per candidate, >= 1 (100) */
     uint64_t seed;             /* genetic algorithm seed (1) */
     double aicc_margin;        /* a candidate is named only if AICc(candidate) - AICc(baseline)
                                   <= aicc_margin, < 0 (-10) */
     double cv_ratio;           /* ... and its cross-validated RMS error is at most the baseline's
                                   divided by cv_ratio, >= 1 (1.5) */
+    double matter_sigma;       /* ... and it moves some predicted frequency away from the
+                                  baseline's by more than matter_sigma times that mode's frequency
+                                  uncertainty, > 0 (1) */
+    double uncertainty_default; /* relative frequency uncertainty of a mode that states none,
+                                  (0, 0.1] (1e-3: 0.1 %) */
+    double uncertainty_min;    /* smallest relative uncertainty a mode is given (a stated one
+                                  below it is raised to it), (0, uncertainty_default] (1e-4) */
+    int free_sidewall_mass;    /* 1: identify m_s (m_t is the scale) in every candidate fitted to
+                                  at least as many modes as its parameters + 3; 0: m_s fixed (1) */
+    int procedure_n_min, procedure_n_max; /* the paper's procedure: the baseline and the named
+                                  extension identified from the modes of n_min <= n <= n_max only,
+                                  every mode predicted; n_max < n_min: not run (3, 6) */
 } ema_diagnose_config;
 
 EMA_API void ema_diagnose_config_default(ema_diagnose_config *cfg);
@@ -59,12 +73,20 @@ EMA_API ema_status ema_diagnose_frf_evidence_compute(const ema_frf_set *set,
  * - when the shapes are mass-normalised and p is not NULL: modes whose modal mass with the
  *   masses of p, (2 pi R if n = 0, else pi R) (m_t W^2 + m_s V^2) with W the tread harmonic's
  *   amplitude and V = W times the sidewall ratio, is outside [0.5, 2] (a family mode of the
- *   model has 1: far from it, the pole is a spurious one of the identification).
+ *   model has 1: far from it, the pole is a spurious one of the identification; a member of a
+ *   split doublet whose pattern is turned far from the one the shapes were projected on is left
+ *   out too).
  * n_left (may be NULL) receives the number left out. Returns as ema_tire_measured_from_modes(). */
 EMA_API ema_status ema_diagnose_measured_from_modes(const ema_mode_set *set,
                                                    const ema_tire_params *p,
                                                    ema_tire_measured **out, size_t *n_left,
                                                    ema_error *err);
+
+/* Most parameters a candidate identifies: EI, T, k1, k2, m_s and the effect's. */
+#define EMA_DIAGNOSE_MAX_FREE 6
+
+/* Parameter id of a candidate's effect parameter in free_id[] (the others are EMA_TIRE_FIT_*). */
+#define EMA_DIAGNOSE_PARAM_EFFECT EMA_TIRE_FIT_N_PARAMS
 
 /* One fitted candidate. */
 typedef struct ema_diagnose_candidate {
@@ -81,6 +103,25 @@ typedef struct ema_diagnose_candidate {
     double *predicted_hz;      /* per measured mode (n_modes) */
     double *error_pct;         /* per measured mode, 100 (model - measured) / measured */
     int vetoed;                /* 1 if the FRF evidence contradicts it */
+    /* the identified parameter set */
+    int n_free;                /* = n_params */
+    int free_id[EMA_DIAGNOSE_MAX_FREE]; /* EMA_TIRE_FIT_* or EMA_DIAGNOSE_PARAM_EFFECT */
+    double value[EMA_DIAGNOSE_MAX_FREE];     /* identified value, the parameter's unit */
+    double std_error[EMA_DIAGNOSE_MAX_FREE]; /* its standard error, same unit; NaN at a bound
+                                                 or when the Jacobian is singular */
+    int at_bound[EMA_DIAGNOSE_MAX_FREE];     /* 1: the value is a bound of the fit's box (a
+                                                 finding, not an estimate) */
+    int effect_at_bound;       /* the effect parameter ended on a bound of its box */
+    /* the likelihood */
+    double noise_pct;          /* model error tau fitted with the modes' uncertainties, % of
+                                  the frequency (0 when the model fits within them) */
+    double m2loglik;           /* -2 ln L at the fit (without the constant m ln 2 pi) */
+    double max_shift_sigma;    /* largest |f_candidate - f_baseline| / uncertainty over the
+                                  measured modes (0 for the baseline) */
+    int matters;               /* max_shift_sigma > cfg.matter_sigma */
+    double fitted_rms_error_pct; /* RMS over the modes it was fitted to (= rms_error_pct except
+                                  in the paper's procedure) */
+    size_t n_outside_5pct;     /* measured modes missed by more than 5 % */
 } ema_diagnose_candidate;
 
 /* Outcome. Owns everything; ema_diagnose_result_free(). */
@@ -90,6 +131,8 @@ typedef struct ema_diagnose_result {
     int *member;               /* per mode: 0 the only one of its (family, n), 1 the lower and
                                   2 the upper of a split pair */
     size_t n_split;            /* measured split doublets */
+    size_t n_left_out;         /* modes left out: a folded wavenumber (n > N_t / 2) that the
+                                  baseline puts outside the band they were identified in */
     size_t n_candidates;
     ema_diagnose_candidate *cand;   /* cand[0] is the baseline, then by effect id */
     int best;                  /* index into cand: 0 = the baseline explains the data */
@@ -98,6 +141,24 @@ typedef struct ema_diagnose_result {
     ema_diagnose_frf_evidence frf;
     ema_diagnose_config cfg;
     char evidence[4096];       /* one paragraph */
+    /* the weights */
+    double *uncertainty_pct;   /* per mode: the relative frequency uncertainty used, % */
+    int *uncertainty_source;   /* per mode: 0 the default, 1 stated by the mode, 2 raised because
+                                  a mode of an aliased wavenumber (N_t - n, N_t + n, ...: the
+                                  tread points cannot tell them apart) lies within the mode's
+                                  half-power bandwidth, 3 raised because the identification
+                                  band's edge cuts its resonance */
+    /* split doublets: the nonuniformity candidate's order and angle come from them */
+    int split_n;               /* wavenumber of the most split doublet, 0 if none */
+    double split_pct;          /* its split, 100 (upper - lower) / mean */
+    double split_angle_deg;    /* pattern angle of its lower member (where the tread is heavier),
+                                  degrees in [0, 180 / n); NaN if not measured */
+    /* the paper's procedure, extended */
+    int has_procedure;         /* 1 when it ran */
+    size_t procedure_n_fitted; /* modes in its use range */
+    ema_diagnose_candidate procedure[2]; /* baseline and the named extension (or, when the
+                                  baseline is kept, the best extension), fitted on the use range;
+                                  predicted_hz / error_pct over every measured mode */
 } ema_diagnose_result;
 
 /* Diagnose meas (classified modes, kept by the caller; a (family, n) listed twice is a split

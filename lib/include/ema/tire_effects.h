@@ -49,6 +49,8 @@ typedef struct ema_tire_effect_param_info {
     const char *key;        /* field and JSON key, e.g. "tread_shear_stiffness_n" */
     const char *symbol;     /* short symbol, e.g. "kappa_GA" */
     double lower, upper;    /* identification box, > 0 */
+    int upper_is_range;     /* 1 if upper is the end of the parameter's own range (the mass
+                               spread mu <= 1): a fit there is a result, not a box edge */
 } ema_tire_effect_param_info;
 
 /* Information about the identified parameter of effect e; returns NULL for the baseline. */

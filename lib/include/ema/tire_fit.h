@@ -153,6 +153,8 @@ typedef struct ema_tire_measured_mode {
                                 wavenumbers n, N - n, N + n ...), 0 if unknown (a table) */
     double pattern_angle_deg; /* orientation phi of its tread pattern cos(n (theta - phi)),
                                 degrees in [0, 360 / n) (n > 0), NaN if unknown */
+    double band_hz[2];       /* band it was identified in, Hz (the mode set's band_hz); 0, 0 if
+                                unknown */
 } ema_tire_measured_mode;
 
 /* A table of measured modes. Owns modes; ema_tire_measured_alloc / ema_tire_measured_free. */
@@ -162,7 +164,7 @@ typedef struct ema_tire_measured {
 } ema_tire_measured;
 
 /* Allocate a table of n_modes entries (family unknown, n = -1, damping, uncertainty and pattern
- * angle NaN, n_tread_points 0).
+ * angle NaN, n_tread_points 0, band 0, 0).
  * Returns EMA_OK, EMA_ENOMEM. n_modes may be 0. */
 EMA_API ema_status ema_tire_measured_alloc(ema_tire_measured **out, size_t n_modes,
                                            ema_error *err);
