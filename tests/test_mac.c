@@ -288,6 +288,77 @@ static void doublet_subspace(void **state)
     ema_mode_set_free(model);
 }
 
+/* Split doublets of a non-uniform ring: members cos(n (theta - psi)) and sin(n (theta - psi))
+ * at f and f (1 + split). B is A with its modes permuted, scaled by complex factors and its DOFs
+ * listed in another order. Resolved apart (split beyond the half-power bandwidth): plain MAC, the
+ * members orthogonal (MAC 0 across). Not resolved: subspace MAC (1 across), but each member
+ * still pairs with its own copy. */
+static void split_doublets_pair_one_by_one(void **state)
+{
+    (void)state;
+    enum { NP = 24, NM = 8 };
+    /* n, split (fraction), damping ratio, orientation psi (rad) of the four doublets */
+    const int wn[4] = {1, 2, 3, 5};
+    const double split[4] = {0.035, 0.004, 0.012, 0.0};
+    const double zeta[4] = {0.004, 0.02, 0.003, 0.02};
+    const double psi[4] = {0.31, -0.87, 1.13, 0.0};
+    const size_t perm[NM] = {5, 2, 7, 0, 3, 6, 1, 4}; /* B's mode k is A's mode perm[k] */
+    ema_mode_set *a = new_set(NM, NP), *b = new_set(NM, NP);
+    for (int d = 0; d < 4; d++)
+        for (int m = 0; m < 2; m++) {
+            ema_mode *md = &a->modes[2 * d + m];
+            md->frequency_hz = (60.0 + 37.0 * d) * (1.0 + m * split[d]);
+            md->damping_ratio = zeta[d];
+            strcpy(md->family, "same-direction");
+            md->n = wn[d];
+            for (size_t j = 0; j < NP; j++) {
+                double x = wn[d] * (2 * M_PI * (double)j / NP - psi[d]);
+                md->shape[j] = m ? sin(x) : cos(x);
+            }
+        }
+    for (size_t k = 0; k < NM; k++) {
+        const ema_mode *src = &a->modes[perm[k]];
+        ema_mode *md = &b->modes[k];
+        md->frequency_hz = src->frequency_hz;
+        md->damping_ratio = src->damping_ratio;
+        strcpy(md->family, src->family);
+        md->n = src->n;
+        double complex g = (0.7 + 0.1 * (double)k) * cexp(I * (0.4 * (double)k - 1.0));
+        for (size_t j = 0; j < NP; j++) {
+            size_t jr = (j + 7) % NP; /* B lists the DOFs starting at node 8 */
+            b->dof_node[j] = a->dof_node[jr];
+            md->shape[j] = g * src->shape[jr];
+        }
+    }
+    /* resolved: n = 1 (3.5 % apart, half-power bandwidth 0.8 %) and n = 3 (1.2 %, 0.6 %); not
+     * resolved: n = 2 (0.4 % apart within 4 %) and the degenerate n = 5 */
+    int pa[NM];
+    ema_mac_doublets(a, 0.002, pa);
+    const int want_partner[NM] = {-1, -1, 3, 2, -1, -1, 7, 6};
+    for (int k = 0; k < NM; k++)
+        assert_int_equal(pa[k], want_partner[k]);
+    ema_mac_result *r;
+    ema_error err;
+    assert_int_equal(ema_mac_compute(a, b, NULL, &r, &err), EMA_OK);
+    assert_int_equal(r->n_pairs, NM);
+    for (size_t p = 0; p < NM; p++) {
+        const ema_mac_pair *q = &r->pairs[p];
+        assert_int_equal(perm[q->b], q->a); /* each mode paired with its own copy */
+        assert_close(q->mac, 1.0, 1e-12, 0);
+        int d = (int)q->a / 2;
+        assert_int_equal(q->doublet, d == 1 || d == 3);
+    }
+    /* across the members of one doublet: 0 when resolved (orthogonal patterns), 1 when not */
+    for (size_t k = 0; k < NM; k++) {
+        size_t i = perm[k], other = i ^ 1, d = i / 2;
+        double across = r->mac[other + k * NM];
+        assert_close(across, (d == 1 || d == 3) ? 1.0 : 0.0, 0, 1e-12);
+    }
+    ema_mac_result_free(r);
+    ema_mode_set_free(a);
+    ema_mode_set_free(b);
+}
+
 /* Model nodes at 5 degree steps with their own numbers, measured at 45 degree steps: matched by
  * part and angle; a DOF measured in the opposite sense is turned round. */
 static void geometry_matching_and_parts(void **state)
@@ -476,6 +547,7 @@ int main(void)
         cmocka_unit_test(hungarian_matches_brute_force),
         cmocka_unit_test(permuted_sets_are_paired_back),
         cmocka_unit_test(doublet_subspace),
+        cmocka_unit_test(split_doublets_pair_one_by_one),
         cmocka_unit_test(geometry_matching_and_parts),
         cmocka_unit_test(bad_input),
         cmocka_unit_test(tire_families),

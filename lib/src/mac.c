@@ -119,18 +119,26 @@ void ema_mac_doublets(const ema_mode_set *s, double rel_tol, int *partner)
     size_t n = s->n_modes;
     for (size_t k = 0; k < n; k++)
         partner[k] = -1;
-    /* Known family and wavenumber. */
+    /* Known family and wavenumber: a doublet only while its two modes are not resolved apart,
+     * their gap within rel_tol of the mean frequency or within their half-power bandwidth
+     * (zeta_1 f_1 + zeta_2 f_2, the mean of the two 2 zeta f). A split pair resolved apart (a
+     * non-uniform tire) has definite shapes: its modes are compared one by one. */
     for (size_t i = 0; i < n; i++) {
         const ema_mode *a = &s->modes[i];
         if (partner[i] >= 0 || !a->family[0] || a->n < 1)
             continue;
         for (size_t j = i + 1; j < n; j++) {
             const ema_mode *b = &s->modes[j];
-            if (partner[j] < 0 && b->n == a->n && strcmp(b->family, a->family) == 0) {
+            if (partner[j] >= 0 || b->n != a->n || strcmp(b->family, a->family) != 0)
+                continue;
+            double gap = fabs(a->frequency_hz - b->frequency_hz);
+            double bw = a->damping_ratio * a->frequency_hz + b->damping_ratio * b->frequency_hz;
+            double tol = rel_tol * 0.5 * (a->frequency_hz + b->frequency_hz);
+            if (gap <= tol || gap <= bw) {
                 partner[i] = (int)j;
                 partner[j] = (int)i;
-                break;
             }
+            break; /* one family and n hold one doublet: the first other member decides */
         }
     }
     /* Unknown family or n: close frequencies, closest pairs first. */
@@ -545,6 +553,15 @@ ema_status ema_mac_compute(const ema_mode_set *a, const ema_mode_set *b,
             }
             r->mac[i + j * na] = v;
             score[i + j * na] = isfinite(v) ? v : 0;
+            /* Inside a doublet the subspace MAC is the same for both members: the plain MAC,
+             * with a weight far below any MAC difference that matters, decides which member
+             * pairs with which (the split modes of a doublet that is not resolved still have
+             * an orientation; for a degenerate one any choice is right). */
+            if (is_sub[i + j * na]) {
+                double plain = ema_mac_value(x, y, nd);
+                if (isfinite(plain))
+                    score[i + j * na] += 1e-6 * plain;
+            }
         }
     if (!automac) {
         if ((st = ema_mac_assign(score, na, nb, col, err)))

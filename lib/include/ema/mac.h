@@ -36,10 +36,12 @@ typedef struct ema_mac_config {
     const char *parts;       /* comma-separated part names whose DOFs are used ("tread,rim"), or
                                 NULL / "" for all; needs a points table */
     double threshold;        /* a pair with a MAC below this is flagged, in [0, 1] (default 0.8) */
-    int doublets;            /* non-zero (default): a mode in a doublet is compared through the
-                                doublet's two-dimensional subspace */
-    double doublet_rel_tol;  /* modes without family and n form a doublet when their frequencies
-                                differ by at most this fraction of their mean (default 0.002) */
+    int doublets;            /* non-zero (default): a mode in a doublet that is not resolved
+                                apart (ema_mac_doublets) is compared through the doublet's
+                                two-dimensional subspace */
+    double doublet_rel_tol;  /* a doublet is not resolved when its frequencies differ by at most
+                                this fraction of their mean (or, with family and n, by at most
+                                the half-power bandwidth); default 0.002 */
 } ema_mac_config;
 
 /* Fill c with the defaults above. */
@@ -99,11 +101,14 @@ EMA_API ema_status ema_mac_write_csv(const char *path, const ema_mode_set *a,
 EMA_API ema_status ema_mac_write_pairs_csv(const char *path, const ema_mac_result *r,
                                            ema_error *err);
 
-/* Doublets of a set: partner[k] receives the position of the mode that forms a doublet with mode
- * k, or -1. Two modes form a doublet when both have the same family (non-empty) and the same
- * n >= 1; modes whose family or n is unknown form a doublet when their frequencies differ by at
- * most rel_tol times their mean (closest pairs first) and they do not both carry an n (from a
- * wavenumber split, ema/wavenumber.h) that differs. partner: n_modes entries. */
+/* Doublets of a set that are not resolved apart: partner[k] receives the position of the mode
+ * that forms such a doublet with mode k, or -1. Two modes with the same family (non-empty) and the
+ * same n >= 1 form one when their frequency gap is at most rel_tol times their mean or at most
+ * their half-power bandwidth, zeta_1 f_1 + zeta_2 f_2 (a split pair further apart is resolved:
+ * its modes are compared one by one); modes whose family or n is unknown form one when their
+ * frequencies differ by at most rel_tol times their mean (closest pairs first) and they do not
+ * both carry an n (from a wavenumber split, ema/wavenumber.h) that differs. partner: n_modes
+ * entries. */
 EMA_API void ema_mac_doublets(const ema_mode_set *s, double rel_tol, int *partner);
 
 /* One-to-one assignment maximising the sum of score[i + j * n_rows] over the assigned pairs
