@@ -17,6 +17,10 @@ plplot_dep  = dependency('plplot', required: get_option('plots'))
 
 subdir('lib')
 subdir('tools')
+# A man page per subcommand (section 1), installed with the tool.
+install_man(files('docs/man/ema-diagnose.1', 'docs/man/ema-frf.1', 'docs/man/ema-mac.1',
+  'docs/man/ema-modes.1', 'docs/man/ema-report.1', 'docs/man/ema-simulate.1',
+  'docs/man/ema-synth.1', 'docs/man/ema-tire-fit.1', 'docs/man/ema-tire.1'))
 if get_option('tests')
   subdir('tests')
   subdir('bench')

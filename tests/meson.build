@@ -48,6 +48,8 @@ cli_tests = {
   'cli-modes': [['cli'], 300],
   'cli-mac': [['cli'], 120],
   'cli-uff': [['cli'], 120],
+  'cli-mac-split': [['cli'], 120],
+  'cli-install': [['cli'], 120],
   'cli-tire': [['cli'], 600],
   'cli-tire-fit': [['cli'], 120],
   'chain-tire': [['chain'], 900],
