@@ -18,8 +18,10 @@ json.dump(c, sys.stdout)
 PY
 # the campaign file names its recordings relative to itself
 check "ema frf on the ringgen campaign" run_ema 0 frf "$WORK/c/c2.json" -o "$WORK/frf.uff" --csv "$WORK/csv" -q
+# frfcmp.py prints its figure: shown as a TAP comment
+compare() { python3 "$src/tests/gen/frfcmp.py" "$@" >"$WORK/cmp.txt"; local rc=$?; sed 's/^/# /' "$WORK/cmp.txt"; return $rc; }
 check "FRFs equal the closed form within 0.3 % (25-315 Hz)" \
-    python3 "$src/tests/gen/frfcmp.py" "$WORK/f/frf.uff" "$WORK/csv" 25 315 0.003
+    compare "$WORK/f/frf.uff" "$WORK/csv" 25 315 0.003
 # a comparison that cannot fail is no test: the sidewall FRFs against the tread ones must not pass
 mkdir -p "$WORK/swap"
 for f in "$WORK"/csv/FRF_1_*.csv; do cp "$f" "$WORK/swap/$(basename "$f" | sed 's/FRF_1_/FRF_101_/')"; done
