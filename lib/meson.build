@@ -1,6 +1,6 @@
 # Every library module is one file in src/; a module is built as soon as its file exists.
 lib_modules = ['status', 'util', 'json', 'campaign', 'recording', 'hits', 'window', 'frf', 'frfset',
-  'uff', 'uff_write', 'modes', 'lsce', 'lsfd', 'stab', 'plscf', 'wavenumber', 'synth', 'mac', 'tire', 'tire_fd', 'tire_effects', 'tire_fit', 'tire_measured',
+  'uff', 'uff_write', 'modes', 'lsce', 'lsfd', 'stab', 'plscf', 'wavenumber', 'synth', 'mac', 'tire', 'tire_fd', 'tire_effects', 'tire_fit', 'tire_measured', 'tire_damping', 'tire_damping_write',
   'simulate', 'diagnose', 'plot', 'report', 'report_plot', 'report_page']
 lib_sources = []
 foreach m : lib_modules

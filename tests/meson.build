@@ -26,6 +26,7 @@ unit_tests = {
   'tire_fit': [['unit'], 600],
   'simulate': [['unit'], 300],
   'diagnose': [['unit'], 600],
+  'tire_damping': [['unit'], 300],
   'plot': [['unit'], 120],
 }
 foreach name, spec : unit_tests

@@ -19,6 +19,7 @@
 #include "ema/tire.h"
 #include "ema/tire_fit.h"
 #include "ema/tire_effects.h"
+#include "ema/tire_damping.h"
 #include "ema/simulate.h"
 #include "ema/diagnose.h"
 #include "ema/report.h"

@@ -9,6 +9,7 @@
 #include "ema/io.h"
 #include "internal.h"
 #include "json_util.h"
+#include "tire_damping_private.h"
 
 #define NB 4 /* identified baseline stiffnesses */
 static const int base_id[NB] = {EMA_TIRE_FIT_EI, EMA_TIRE_FIT_T, EMA_TIRE_FIT_K1,
@@ -186,6 +187,7 @@ void ema_diagnose_result_free(ema_diagnose_result *res)
         free(res->cand[j].error_pct);
     }
     free(res->cand);
+    ema_tire_damping_result_free(res->damping);
     free(res->modes);
     free(res->member);
     free(res);
@@ -456,6 +458,18 @@ ema_status ema_diagnose_run(const ema_tire_measured *meas, const ema_diagnose_fr
     }
     r->best = bestk;
     write_evidence(r);
+    /* damping, with the strain energies of the model named */
+    ema_tire_damping_config dc;
+    ema_tire_damping_config_default(&dc);
+    dc.n_segments = cfg->n_segments;
+    ema_tire_measured dm = {m, r->modes};
+    st = ema_tire_damping_fit(&dm, &r->cand[r->best].params, &dc, &r->damping, err);
+    if (st == EMA_ENODATA) {
+        st = EMA_OK;
+    } else if (st) {
+        ema_error_prefix(err, "damping");
+        goto done;
+    }
     *out = r;
     r = NULL;
 done:
@@ -730,6 +744,12 @@ ema_status ema_diagnose_write_json(const char *path, const ema_diagnose_result *
         json_object_set_new(root, "frf_evidence", f);
     }
     json_object_set_new(root, "n_split_doublets", json_integer((json_int_t)r->n_split));
+    json_t *jd = ema_tire_damping_json(r->damping, "fewer than 3 measured modes with a damping "
+                                                   "ratio: no damping law fitted");
+    if (!jd || json_object_set_new(root, "damping", jd)) {
+        json_decref(root);
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", path);
+    }
     ema_status st = ema_json_write(path, root, err);
     json_decref(root);
     return st;
@@ -786,6 +806,8 @@ ema_status ema_diagnose_write_md(const char *path, const ema_diagnose_result *r,
                 r->frf.n_resonances, r->frf.tread_peak_db[1], r->frf.tread_peak_db[0]);
         fprintf(f, "- anti-resonances between them: %zu\n", r->frf.n_antiresonances);
     }
+    ema_tire_damping_md(f, r->damping, "Fewer than 3 measured modes with a damping ratio: no "
+                        "damping law fitted.");
     if (ferror(f)) {
         ema_outfile_abort(&of);
         return ema_fail(err, EMA_EIO, "%s: write error", path);

@@ -13,6 +13,7 @@
 #include "ema/tire.h"
 #include "ema/tire_effects.h"
 #include "ema/tire_fit.h"
+#include "ema/tire_damping.h"
 
 /* Settings. Start from ema_diagnose_config_default(). */
 typedef struct ema_diagnose_config {
@@ -98,6 +99,9 @@ typedef struct ema_diagnose_result {
     ema_diagnose_frf_evidence frf;
     ema_diagnose_config cfg;
     char evidence[4096];       /* one paragraph */
+    ema_tire_damping_result *damping; /* damping laws fitted to the measured damping ratios with
+                                  the strain energies of the model named, cand[best]
+                                  (ema/tire_damping.h); NULL when fewer than 3 modes have one */
 } ema_diagnose_result;
 
 /* Diagnose meas (classified modes, kept by the caller; a (family, n) listed twice is a split
