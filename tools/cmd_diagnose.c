@@ -18,11 +18,14 @@ static void usage(FILE *out)
     fprintf(out,
             "Usage: ema diagnose --measured FILE [--frf FRF.uff] [--campaign C.json]\n"
             "                    [--effects a,b,...] [--params P.json] [--n-segments N]\n"
-            "                    [--seed S] -o DIAG.json [--md DIAG.md] [-q]\n"
+            "                    [--seed S] -o DIAG.json [--md DIAG.md]\n"
+            "                    [--damped-params P.json] [-q]\n"
             "Identify the paper's tire model and every candidate extension on measured modes\n"
             "(genetic algorithm + Levenberg-Marquardt), score them (RMS and largest error, AICc,\n"
             "BIC, leave-one-mode-out error), and name the cause when one beats the baseline\n"
-            "decisively (AICc lower by 10 and cross-validated error 1.5 times lower).\n\n"
+            "decisively (AICc lower by 10 and cross-validated error 1.5 times lower). Measured\n"
+            "damping ratios are fitted by proportional laws and by a modal strain-energy law\n"
+            "(one loss factor per stiffness term of the model named), ranked by AICc.\n\n"
             "  --measured FILE   CSV table (family, sections, frequency_hz) or ema-modes-1 file\n"
             "                    (family and n classified from the shapes; a (family, n) found\n"
             "                    twice is a split doublet)\n"
@@ -38,6 +41,10 @@ static void usage(FILE *out)
             "  --seed S          genetic algorithm seed (default 1)\n"
             "  -o, --output F    ema-diagnosis-1 JSON ('-' = stdout)\n"
             "  --md F            Markdown report with the per-mode table\n"
+            "  --damped-params P.json\n"
+            "                    the model named with the best damping law as an ema-tire-1\n"
+            "                    file (rayleigh as itself, the other laws as modal ratios per\n"
+            "                    family and n) for ema tire predict|frf\n"
             "  -q, --quiet       no summary on stdout\n"
             "  -h, --help        this text\n");
 }
@@ -74,16 +81,17 @@ static int is_modes_file(const char *path)
 
 int cmd_diagnose(int argc, char **argv)
 {
-    enum { O_MEAS = 256, O_FRF, O_CAMP, O_EFF, O_PAR, O_NSEG, O_SEED, O_MD };
+    enum { O_MEAS = 256, O_FRF, O_CAMP, O_EFF, O_PAR, O_NSEG, O_SEED, O_MD, O_DPAR };
     static const struct option opts[] = {
         {"measured", required_argument, 0, O_MEAS}, {"frf", required_argument, 0, O_FRF},
         {"campaign", required_argument, 0, O_CAMP}, {"effects", required_argument, 0, O_EFF},
         {"params", required_argument, 0, O_PAR},    {"n-segments", required_argument, 0, O_NSEG},
         {"seed", required_argument, 0, O_SEED},     {"md", required_argument, 0, O_MD},
+        {"damped-params", required_argument, 0, O_DPAR},
         {"output", required_argument, 0, 'o'},      {"quiet", no_argument, 0, 'q'},
         {"help", no_argument, 0, 'h'},              {0, 0, 0, 0}};
     const char *meas_path = NULL, *frf_path = NULL, *camp_path = NULL, *effects = NULL;
-    const char *par_path = NULL, *out = NULL, *md = NULL;
+    const char *par_path = NULL, *out = NULL, *md = NULL, *dpar = NULL;
     int quiet = 0;
     ema_diagnose_config cfg;
     ema_diagnose_config_default(&cfg);
@@ -113,6 +121,7 @@ int cmd_diagnose(int argc, char **argv)
             break;
         }
         case O_MD: md = optarg; break;
+        case O_DPAR: dpar = optarg; break;
         case 'o': out = optarg; break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
@@ -199,7 +208,20 @@ int cmd_diagnose(int argc, char **argv)
         if (ema_diagnose_write_md(md, res, &err))
             goto fail;
     }
-    if (!quiet && strcmp(out, "-") != 0 && !(md && strcmp(md, "-") == 0)) {
+    if (dpar) {
+        if (!res->damping) {
+            cli_error(cmd, "%s: no measured damping ratios: --damped-params needs at least 3",
+                      meas_path);
+            goto done;
+        }
+        ema_tire_params dp = res->cand[res->best].params;
+        cli_register_output(dpar);
+        if (ema_tire_damping_apply(res->damping, res->damping->best, &dp, &err) ||
+            ema_tire_params_write(dpar, &dp, &err))
+            goto fail;
+    }
+    if (!quiet && strcmp(out, "-") != 0 && !(md && strcmp(md, "-") == 0) &&
+        !(dpar && strcmp(dpar, "-") == 0)) {
         printf("%-27s %3s %8s %8s %9s %9s %9s %s\n", "candidate", "k", "rms_%", "max_%", "AICc",
                "dAICc", "cv_rms_%", "effect parameter");
         for (size_t k = 0; k < res->n_candidates; k++) {
@@ -218,6 +240,29 @@ int cmd_diagnose(int argc, char **argv)
         }
         printf("best: %s\n%s\n", ema_tire_effect_name(res->cand[res->best].effect),
                res->evidence);
+        const ema_tire_damping_result *dr = res->damping;
+        if (dr) {
+            printf("\n%-27s %3s %8s %8s %9s %9s %s\n", "damping law", "k", "rms_pts", "max_pts",
+                   "AICc", "cv_rms_pts", "parameters");
+            for (size_t k = 0; k < dr->n_candidates; k++) {
+                const ema_tire_damping_candidate *dc = &dr->cand[k];
+                if (!dc->ok) {
+                    printf("%-27s not fitted\n", ema_tire_damping_law_name(dc->law));
+                    continue;
+                }
+                printf("%-27s %3d %8.3f %8.3f %9.1f %9.3f", ema_tire_damping_law_name(dc->law),
+                       dc->n_params, dc->rms_error_pts, dc->max_error_pts, dc->aicc,
+                       dc->cv_rms_error_pts);
+                for (int j = 0; j < dc->n_params; j++)
+                    printf(dc->at_bound[j] ? " %s = 0 (bound)" : " %s = %.4g +- %.2g",
+                           dc->param_name[j], dc->value[j], dc->std_error[j]);
+                printf("\n");
+            }
+            printf("damping best: %s\n%s\n",
+                   ema_tire_damping_law_name(dr->cand[dr->best].law), dr->evidence);
+        } else {
+            printf("damping: fewer than 3 measured modes with a damping ratio\n");
+        }
     }
     rc = 0;
     goto done;
