@@ -628,6 +628,93 @@ static void fit_cells(FILE *fp, json_t *o)
     fputs("</tr>\n", fp);
 }
 
+/* The damping laws of diagnosis.json ("damping": docs/formats.md): the one named, each law's
+ * fit in percentage points with its parameters and standard errors, the ratios per mode. */
+static void diag_damping(FILE *fp, json_t *root)
+{
+    json_t *d = json_object_get(root, "damping");
+    if (!json_is_object(d))
+        return;
+    fputs("<h3 id=\"diag-damping-title\">Damping</h3>\n", fp);
+    const char *best = json_string_value(json_object_get(d, "best"));
+    const char *ev = json_string_value(json_object_get(d, "evidence"));
+    if (!best) {
+        note_box(fp, ev ? ev : "No damping law fitted.");
+        return;
+    }
+    fputs("<p>Best damping law: <b id=\"diag-damping-best\">", fp);
+    esc(fp, best);
+    fputs("</b></p>\n<table id=\"diag-damping\"><tr><th class=\"l\">law</th><th>parameters</th>"
+          "<th>RMS error (points)</th><th>max error (points)</th><th>AICc</th><th>BIC</th>"
+          "<th>CV RMS error (points)</th><th class=\"l\">values (standard error)</th></tr>\n", fp);
+    json_t *cands = json_object_get(d, "candidates");
+    for (size_t i = 0; i < json_array_size(cands); i++) {
+        json_t *o = json_array_get(cands, i);
+        fputs("<tr><td class=\"l\">", fp);
+        esc(fp, json_string_value(json_object_get(o, "name")));
+        fputs("</td>", fp);
+        json_num_td(fp, o, "n_params", "%.0f");
+        json_num_td(fp, o, "rms_error_pts", "%.3f");
+        json_num_td(fp, o, "max_error_pts", "%.3f");
+        json_num_td(fp, o, "aicc", "%.1f");
+        json_num_td(fp, o, "bic", "%.1f");
+        json_num_td(fp, o, "cv_rms_error_pts", "%.3f");
+        fputs("<td class=\"l\">", fp);
+        const char *key;
+        json_t *v;
+        int first = 1;
+        json_object_foreach(json_object_get(o, "params"), key, v) {
+            json_t *val = json_object_get(v, "value"), *se = json_object_get(v, "std_error");
+            fputs(first ? "" : ", ", fp);
+            first = 0;
+            esc(fp, key);
+            if (json_is_true(json_object_get(v, "at_bound"))) {
+                fputs(" = 0 (at its bound)", fp);
+                continue;
+            }
+            char b[64], e[64];
+            fmt(b, sizeof b, "%.4g", json_is_number(val) ? json_number_value(val) : NAN);
+            fmt(e, sizeof e, "%.2g", json_is_number(se) ? json_number_value(se) : NAN);
+            fprintf(fp, " = %s (%s)", b, e);
+        }
+        fputs("</td></tr>\n", fp);
+    }
+    fputs("</table>\n", fp);
+    if (ev) {
+        fputs("<p class=\"evidence\">", fp);
+        esc(fp, ev);
+        fputs("</p>\n", fp);
+    }
+    json_t *modes = json_object_get(d, "modes");
+    if (json_array_size(modes) == 0)
+        return;
+    fputs("<table id=\"diag-damping-modes\"><tr><th>mode</th><th class=\"l\">family</th><th>n</th>"
+          "<th>frequency (Hz)</th><th>measured (%)</th><th>rayleigh (%)</th>", fp);
+    int other = strcmp(best, "rayleigh") != 0;
+    if (other) {
+        fputs("<th>", fp);
+        esc(fp, best);
+        fputs(" (%)</th>", fp);
+    }
+    fputs("</tr>\n", fp);
+    for (size_t i = 0; i < json_array_size(modes); i++) {
+        json_t *o = json_array_get(modes, i);
+        fputs("<tr>", fp);
+        json_num_td(fp, o, "order", "%.0f");
+        fputs("<td class=\"l\">", fp);
+        esc(fp, json_string_value(json_object_get(o, "family")));
+        fputs("</td>", fp);
+        json_num_td(fp, o, "n", "%.0f");
+        json_num_td(fp, o, "frequency_hz", "%.3f");
+        json_num_td(fp, o, "measured_pct", "%.2f");
+        json_num_td(fp, o, "rayleigh_pct", "%.2f");
+        if (other)
+            json_num_td(fp, o, "best_pct", "%.2f");
+        fputs("</tr>\n", fp);
+    }
+    fputs("</table>\n", fp);
+}
+
 static ema_status sec_diagnosis(FILE *fp, const char *dir, ema_error *err)
 {
     fputs("<h2 id=\"diagnosis\">Diagnosis</h2>\n", fp);
@@ -730,6 +817,7 @@ static ema_status sec_diagnosis(FILE *fp, const char *dir, ema_error *err)
         }
         fputs("</table>\n", fp);
     }
+    diag_damping(fp, root);
     json_decref(root);
     return EMA_OK;
 }
