@@ -48,6 +48,7 @@ cli_tests = {
   'cli-tire-fit': [['cli'], 120],
   'chain-tire': [['chain'], 900],
   'cli-diagnose': [['chain'], 900],
+  'cli-damping': [['cli'], 300],
   'cli-mac-chain': [['chain'], 300],
   'cli-report': [['cli'], 900],
   'cli-interrupt': [['cli'], 120],

@@ -200,6 +200,11 @@ int cmd_diagnose(int argc, char **argv)
         cli_error(cmd, "%s: %s", meas_path, ema_error_detail(&err));
         goto done;
     }
+    if (dpar && !res->damping) {
+        cli_error(cmd, "%s: fewer than 3 modes with a damping ratio: --damped-params has no "
+                  "damping law to write", meas_path);
+        goto done;
+    }
     cli_register_output(out);
     if (ema_diagnose_write_json(out, res, &err))
         goto fail;
@@ -209,11 +214,6 @@ int cmd_diagnose(int argc, char **argv)
             goto fail;
     }
     if (dpar) {
-        if (!res->damping) {
-            cli_error(cmd, "%s: no measured damping ratios: --damped-params needs at least 3",
-                      meas_path);
-            goto done;
-        }
         ema_tire_params dp = res->cand[res->best].params;
         cli_register_output(dpar);
         if (ema_tire_damping_apply(res->damping, res->damping->best, &dp, &err) ||

@@ -7,7 +7,7 @@
 #include "ema/tire_damping.h"
 
 /* The "damping" object of ema-diagnosis-1 (docs/formats.md). res NULL or without a fitted law:
- * {"best": null, "n_modes", "candidates": [], "evidence": why_none}. New reference, NULL when
+ * {"best": null, "candidates": [], "evidence": why_none}. New reference, NULL when
  * out of memory. */
 json_t *ema_tire_damping_json(const ema_tire_damping_result *res, const char *why_none);
 

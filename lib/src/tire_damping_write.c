@@ -31,7 +31,6 @@ json_t *ema_tire_damping_json(const ema_tire_damping_result *r, const char *why_
     int bad = 0;
     if (!r || r->best < 0) {
         bad |= json_object_set_new(o, "best", json_null());
-        bad |= json_object_set_new(o, "n_modes", json_integer(r ? (json_int_t)r->n_modes : 0));
         bad |= json_object_set_new(o, "candidates", cands);
         bad |= json_object_set_new(o, "evidence",
                                    json_string(why_none ? why_none : "no damping law fitted"));

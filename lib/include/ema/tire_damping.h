@@ -166,8 +166,9 @@ EMA_API ema_status ema_tire_damping_fit(const ema_tire_measured *meas,
 /* Release a result; NULL is a no-op. */
 EMA_API void ema_tire_damping_result_free(ema_tire_damping_result *res);
 
-/* Damping ratio that candidate k of res gives the mode of family and wavenumber n of res's model
- * (NaN if k is not fitted or the mode cannot be computed). */
+/* Damping ratio that candidate k of res gives the mode of family and wavenumber n of res's model:
+ * the proportional laws at the model's frequency of that mode, the strain-energy law with its
+ * energies (NaN if k is not fitted or the mode cannot be computed). */
 EMA_API double ema_tire_damping_predict(const ema_tire_damping_result *res, int k, int family,
                                         int n);
 
