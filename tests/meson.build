@@ -49,6 +49,7 @@ cli_tests = {
   'chain-tire': [['chain'], 900],
   'cli-diagnose': [['chain'], 900],
   'cli-damping': [['cli'], 300],
+  'chain-damping': [['chain'], 900],
   'cli-mac-chain': [['chain'], 300],
   'cli-report': [['cli'], 900],
   'cli-interrupt': [['cli'], 120],
