@@ -201,8 +201,7 @@ int cmd_diagnose(int argc, char **argv)
         goto done;
     }
     if (dpar && !res->damping) {
-        cli_error(cmd, "%s: fewer than 3 modes with a damping ratio: --damped-params has no "
-                  "damping law to write", meas_path);
+        cli_error(cmd, "%s: --damped-params: %s", meas_path, res->damping_note);
         goto done;
     }
     cli_register_output(out);
@@ -261,7 +260,7 @@ int cmd_diagnose(int argc, char **argv)
             printf("damping best: %s\n%s\n",
                    ema_tire_damping_law_name(dr->cand[dr->best].law), dr->evidence);
         } else {
-            printf("damping: fewer than 3 measured modes with a damping ratio\n");
+            printf("damping: %s\n", res->damping_note);
         }
     }
     rc = 0;

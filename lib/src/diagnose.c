@@ -463,13 +463,19 @@ ema_status ema_diagnose_run(const ema_tire_measured *meas, const ema_diagnose_fr
     ema_tire_damping_config_default(&dc);
     dc.n_segments = cfg->n_segments;
     ema_tire_measured dm = {m, r->modes};
-    st = ema_tire_damping_fit(&dm, &r->cand[r->best].params, &dc, &r->damping, err);
-    if (st == EMA_ENODATA) {
-        st = EMA_OK;
-    } else if (st) {
-        ema_error_prefix(err, "damping");
+    ema_error de;
+    ema_error_clear(&de);
+    st = ema_tire_damping_fit(&dm, &r->cand[r->best].params, &dc, &r->damping, &de);
+    if (st == EMA_ENOMEM) {
+        st = ema_fail(err, st, "damping: %s", ema_error_detail(&de));
         goto done;
     }
+    if (st)
+        snprintf(r->damping_note, sizeof r->damping_note, "%s",
+                 st == EMA_ENODATA ? "fewer than 3 measured modes with a damping ratio: no "
+                                     "damping law fitted"
+                                   : ema_error_detail(&de));
+    st = EMA_OK;
     *out = r;
     r = NULL;
 done:
@@ -744,8 +750,7 @@ ema_status ema_diagnose_write_json(const char *path, const ema_diagnose_result *
         json_object_set_new(root, "frf_evidence", f);
     }
     json_object_set_new(root, "n_split_doublets", json_integer((json_int_t)r->n_split));
-    json_t *jd = ema_tire_damping_json(r->damping, "fewer than 3 measured modes with a damping "
-                                                   "ratio: no damping law fitted");
+    json_t *jd = ema_tire_damping_json(r->damping, r->damping_note);
     if (!jd || json_object_set_new(root, "damping", jd)) {
         json_decref(root);
         return ema_fail(err, EMA_ENOMEM, "%s: out of memory", path);
@@ -806,8 +811,7 @@ ema_status ema_diagnose_write_md(const char *path, const ema_diagnose_result *r,
                 r->frf.n_resonances, r->frf.tread_peak_db[1], r->frf.tread_peak_db[0]);
         fprintf(f, "- anti-resonances between them: %zu\n", r->frf.n_antiresonances);
     }
-    ema_tire_damping_md(f, r->damping, "Fewer than 3 measured modes with a damping ratio: no "
-                        "damping law fitted.");
+    ema_tire_damping_md(f, r->damping, r->damping_note);
     if (ferror(f)) {
         ema_outfile_abort(&of);
         return ema_fail(err, EMA_EIO, "%s: write error", path);

@@ -55,7 +55,7 @@ check "a table without damping: the diagnosis runs, damping best is null" bash -
 check "--damped-params without damping ratios: exit 1, one line, nothing written" bash -c "
     ! $EMA diagnose --measured '$WORK/nodamp.csv' --effects sidewall-shear-coupling -q \
         -o '$WORK/x.json' --damped-params '$WORK/xp.json' 2> '$WORK/e' &&
-    [ \$(wc -l < '$WORK/e') -eq 1 ] && grep -q 'nodamp.csv: fewer than 3 modes with a damping ratio' '$WORK/e' &&
+    [ \$(wc -l < '$WORK/e') -eq 1 ] && grep -q 'nodamp.csv: --damped-params: fewer than 3 measured modes with a damping ratio' '$WORK/e' &&
     [ ! -e '$WORK/x.json' ] && [ ! -e '$WORK/xp.json' ]"
 check "--damped-params without a file: usage error" bash -c "
     $EMA diagnose --measured '$M' -o '$WORK/y.json' --damped-params 2> /dev/null; [ \$? -eq 2 ]"

@@ -101,7 +101,8 @@ typedef struct ema_diagnose_result {
     char evidence[4096];       /* one paragraph */
     ema_tire_damping_result *damping; /* damping laws fitted to the measured damping ratios with
                                   the strain energies of the model named, cand[best]
-                                  (ema/tire_damping.h); NULL when fewer than 3 modes have one */
+                                  (ema/tire_damping.h); NULL when it could not be fitted */
+    char damping_note[512];    /* why damping is NULL ("" otherwise) */
 } ema_diagnose_result;
 
 /* Diagnose meas (classified modes, kept by the caller; a (family, n) listed twice is a split
