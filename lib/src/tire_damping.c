@@ -460,8 +460,9 @@ static void write_evidence(ema_tire_damping_result *r)
             "most. ", ray->value[0], ray->value[1], ray->rms_error_pts, ray->max_error_pts);
     if (r->best >= 0) {
         const ema_tire_damping_candidate *c = &r->cand[r->best];
-        ADD("Named: %s (%d parameters, %.3f points RMS, %.3f at most, AICc %.1f", law_names[c->law],
-            c->n_params, c->rms_error_pts, c->max_error_pts, c->aicc);
+        ADD("Named: %s (%d parameter%s, %.3f points RMS, %.3f at most, AICc %.1f",
+            law_names[c->law], c->n_params, c->n_params == 1 ? "" : "s", c->rms_error_pts,
+            c->max_error_pts, c->aicc);
         if (ray->ok && c != ray)
             ADD(", %+.1f against Rayleigh", c->aicc - ray->aicc);
         ADD(")");
