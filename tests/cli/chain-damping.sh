@@ -6,7 +6,10 @@
 # here (python, from the 2x2 problem per wavenumber of the N-segment model), not by ema. The
 # diagnosis must name the strain-energy law and reproduce the identified ratios far better
 # than any proportional law; a second, Rayleigh-damped test (coefficients not the defaults)
-# must be named rayleigh with alpha and beta within 3 standard errors. Prints TAP.
+# must be named rayleigh with alpha and beta within 3 standard errors. Last, the independent
+# generator's continuous tire (tests/gen/ringgen: damping linear in frequency per family, the
+# families 1.7 points apart at one frequency): its true modes and the modes identified from its
+# FRFs must not be given a proportional law. Prints TAP.
 . "$(dirname "$0")/tap.sh"
 
 check "default parameters" run_ema 0 tire params -o "$WORK/p0.json"
@@ -86,4 +89,26 @@ assert abs(a["value"] - 7.3) <= 3 * a["std_error"] and abs(b["value"] - 4.4e-5) 
 PY
 }
 check "Rayleigh truth: rayleigh named, alpha and beta within 3 standard errors" ray_ok
+
+gen=${EMA_RINGGEN:?EMA_RINGGEN must name the ringgen binary}
+check "ringgen: FRFs of a shear-coupled continuous tire" "$gen" frf -o "$WORK/rg" --gs 4e4 --seed 2
+check "ringgen: its true modes diagnosed" run_ema 0 diagnose --measured "$WORK/rg/truth.json" \
+    -o "$WORK/rg/dt.json" -q
+check "ringgen: modes identified per wavenumber and diagnosed" bash -c "
+    $EMA modes '$WORK/rg/frf.uff' --campaign '$WORK/rg/campaign.json' --wavenumber \
+        -o '$WORK/rg/modes.json' -q && $EMA diagnose --measured '$WORK/rg/modes.json' \
+        -o '$WORK/rg/dm.json' -q"
+not_proportional() { # the diagnosis FILE names the strain-energy law, at least twice as good
+    python3 - "$1" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))["damping"]
+c = {x["name"]: x["rms_error_pts"] for x in d["candidates"]}
+print("# %s: %d modes, best %s, modal-strain-energy %.3f points RMS, rayleigh %.3f"
+      % (sys.argv[1].split("/")[-1], d["n_modes"], d["best"], c["modal-strain-energy"],
+         c["rayleigh"]))
+assert d["best"] == "modal-strain-energy" and 2 * c["modal-strain-energy"] < c["rayleigh"]
+PY
+}
+check "ringgen truth: not proportional" not_proportional "$WORK/rg/dt.json"
+check "ringgen identified modes: not proportional" not_proportional "$WORK/rg/dm.json"
 finish
