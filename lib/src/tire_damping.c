@@ -218,8 +218,8 @@ ema_status ema_tire_mode_energy_compute(const ema_tire_params *p, int n_segments
 }
 
 /* ---- non-negative linear least squares ----
- * y ~ A x, x >= 0 (A m x k column-major, k <= EMA_TIRE_DAMPING_MAX_PAR, rows with skip[i]
- * left out). The optimum is the unconstrained least-squares solution on its set of positive
+ * y ~ A x, x >= 0 (A m x k column-major, k <= EMA_TIRE_DAMPING_MAX_PAR, row skip left out,
+ * none if skip < 0). The optimum is the unconstrained least-squares solution on its set of positive
  * parameters, so the least residual over every subset whose solution is positive is it. */
 
 typedef struct {
@@ -228,6 +228,14 @@ typedef struct {
     unsigned set;                          /* positive parameters */
     double rss;
 } ls_fit;
+
+static int n_bits(unsigned v)
+{
+    int c = 0;
+    for (; v; v &= v - 1)
+        c++;
+    return c;
+}
 
 /* least squares on the columns of mask; 0, 1 if ill-conditioned or a value <= 0, -1 no memory */
 static int ls_subset(const double *A, size_t m, int k, const double *y, long skip, unsigned mask,
@@ -325,7 +333,7 @@ static int nnls(const double *A, size_t m, int k, const double *y, long skip, ls
             return -1;
         if (rc)
             continue;
-        int size = __builtin_popcount(mask);
+        int size = n_bits(mask);
         if (f.rss < best->rss * (1.0 - 1e-12) ||
             (f.rss <= best->rss * (1.0 + 1e-12) && size < best_size)) {
             *best = f;
@@ -609,7 +617,7 @@ ema_status ema_tire_damping_fit(const ema_tire_measured *meas, const ema_tire_pa
             st = ema_fail(err, EMA_ENOMEM, "damping fit: out of memory");
             goto done;
         }
-        int kf = __builtin_popcount(f.set);
+        int kf = n_bits(f.set);
         double s2 = (double)m > kf ? f.rss / ((double)m - kf) : NAN;
         for (int j = 0; j < k; j++) {
             c->value[j] = f.x[j];
