@@ -73,7 +73,8 @@ EMA_API ema_status ema_tire_mode_energy_compute(const ema_tire_params *p, int n_
                                                 ema_tire_energy_method method,
                                                 ema_tire_mode_energy *out, ema_error *err);
 
-/* Damping laws fitted and ranked (names in the ema-diagnosis-1 file). omega = 2 pi f. */
+/* Damping laws fitted and ranked (names in the ema-diagnosis-1 file). omega = 2 pi f, the
+ * measured frequency in the fit, the model's in ema_tire_damping_predict(). */
 typedef enum ema_tire_damping_law {
     EMA_TIRE_LAW_UNIFORM = 0,  /* "uniform-loss-factor": zeta = eta / 2 (one loss factor for the
                                   whole structure) */
