@@ -30,6 +30,7 @@ unit_tests = {
   'tire_fit': [['unit'], 600],
   'simulate': [['unit'], 300],
   'diagnose': [['unit'], 600],
+  'tire_damping': [['unit'], 300],
   'plot': [['unit'], 120],
 }
 foreach name, spec : unit_tests
@@ -54,6 +55,8 @@ cli_tests = {
   'cli-tire-fit': [['cli'], 120],
   'chain-tire': [['chain'], 900],
   'cli-diagnose': [['chain'], 900],
+  'cli-damping': [['cli'], 300],
+  'chain-damping': [['chain'], 900],
   'cli-mac-chain': [['chain'], 300],
   'chain-ringgen': [['chain'], 300],
   'cli-report': [['cli'], 900],
