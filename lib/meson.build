@@ -8,6 +8,7 @@ lib_sources = files(
   'src/synth.c', 'src/mac.c',
   # the tire model: parameters (tire.c), then its solvers (tire_effects.c, tire_fd.c)
   'src/tire.c', 'src/tire_effects.c', 'src/tire_fd.c', 'src/tire_fit.c', 'src/tire_measured.c',
+  'src/tire_damping.c', 'src/tire_damping_write.c',
   'src/simulate.c', 'src/diagnose.c',
   'src/plot.c', 'src/report.c', 'src/report_plot.c', 'src/report_page.c')
 

@@ -15,6 +15,7 @@
 #include "ema/tire.h"
 #include "ema/tire_effects.h"
 #include "ema/tire_fit.h"
+#include "ema/tire_damping.h"
 
 /* Settings. Start from ema_diagnose_config_default(). */
 typedef struct ema_diagnose_config {
@@ -159,6 +160,10 @@ typedef struct ema_diagnose_result {
     ema_diagnose_candidate procedure[2]; /* baseline and the named extension (or, when the
                                   baseline is kept, the best extension), fitted on the use range;
                                   predicted_hz / error_pct over every measured mode */
+    ema_tire_damping_result *damping; /* damping laws fitted to the measured damping ratios with
+                                  the strain energies of the model named, cand[best]
+                                  (ema/tire_damping.h); NULL when it could not be fitted */
+    char damping_note[512];    /* why damping is NULL ("" otherwise) */
 } ema_diagnose_result;
 
 /* Diagnose meas (classified modes, kept by the caller; a (family, n) listed twice is a split
