@@ -441,6 +441,106 @@ static void test_hidden_sensor(void **s)
     run_case(&c, NULL);
 }
 
+/* The decision's third rule: a candidate is named only when it moves some predicted frequency
+ * by more than matter_sigma times that mode's uncertainty. max_shift_sigma is checked against
+ * the predictions and uncertainties the result reports; set above it, the baseline is kept. */
+static void test_matter_rule(void **state)
+{
+    (void)state;
+    char path[1024];
+    ema_tire_measured *m;
+    assert_int_equal(ema_tire_measured_read(
+                         ema_test_data(path, sizeof path, "tire/gl073a-measured-modes.csv"), &m,
+                         NULL),
+                     EMA_OK);
+    ema_diagnose_config cfg;
+    ema_diagnose_config_default(&cfg);
+    cfg.effects = 1u << EMA_TIRE_EFFECT_SIDEWALL_SHEAR;
+    cfg.procedure_n_max = -1;
+    ema_diagnose_result *r;
+    assert_int_equal(ema_diagnose_run(m, NULL, &cfg, &r, NULL), EMA_OK);
+    assert_int_equal(r->best, 1);
+    double shift = 0.0;
+    for (size_t i = 0; i < r->n_modes; i++)
+        shift = fmax(shift, fabs(r->cand[1].predicted_hz[i] - r->cand[0].predicted_hz[i]) /
+                                (1e-2 * r->uncertainty_pct[i] * r->modes[i].frequency_hz));
+    assert_close(r->cand[1].max_shift_sigma, shift, 1e-9, 0);
+    ema_diagnose_result_free(r);
+    cfg.matter_sigma = 1.05 * shift;
+    assert_int_equal(ema_diagnose_run(m, NULL, &cfg, &r, NULL), EMA_OK);
+    assert_int_equal(r->best, 0);
+    assert_false(r->cand[1].matters);
+    ema_diagnose_result_free(r);
+    cfg.matter_sigma = 0.95 * shift;
+    assert_int_equal(ema_diagnose_run(m, NULL, &cfg, &r, NULL), EMA_OK);
+    assert_int_equal(r->best, 1);
+    ema_diagnose_result_free(r);
+    ema_tire_measured_free(m);
+}
+
+/* Aliasing: on 34 tread points the same-direction modes crowding below the sidewall resonance
+ * (n = 12..34 of a tire without circumferential sidewall coupling) are identified as blends,
+ * biased by 0.1-0.3 %; the diagnosis raises their uncertainty from the model's aliases within
+ * their bandwidth and keeps the baseline. The table: the continuous closed form (the test's own
+ * 2 x 2), 3 % damping, 0.01 % noise, and the bias of an identification at 45 dB on such a tire
+ * (tests/cli/cli-diagnose.sh: +0.24 % at n = 16, +0.1..0.3 % at the folded n = 23..30). */
+static void test_aliasing(void **state)
+{
+    (void)state;
+    ema_tire_params t;
+    truth_params(&t);
+    ema_tire_measured *m;
+    assert_int_equal(ema_tire_measured_alloc(&m, 64, NULL), EMA_OK);
+    size_t k = 0;
+    uint64_t rs = 0x5a17;
+    for (int fam = 0; fam < 2; fam++)
+        for (int n = 0; n <= (fam ? 10 : 30); n++) {
+            double kap2 = (double)n * n / (t.belt_radius_m * t.belt_radius_m);
+            double a = (t.bending_stiffness_n_m2 * kap2 * kap2 + t.tension_n * kap2 +
+                        t.k1_n_per_m2) / t.tread_mass_kg_per_m;
+            double d = (t.k1_n_per_m2 + t.k2_n_per_m2) / t.sidewall_mass_kg_per_m;
+            double c2 = t.k1_n_per_m2 * t.k1_n_per_m2 /
+                        (t.tread_mass_kg_per_m * t.sidewall_mass_kg_per_m);
+            double l = 0.5 * (a + d) + (fam ? 1 : -1) * sqrt(0.25 * (a - d) * (a - d) + c2);
+            double bias = 0.0;
+            if (!fam && n >= 13 && n <= 17)
+                bias = 1e-3 * (n - 12) * 0.6; /* +0.06 .. +0.30 % */
+            if (!fam && n >= 23)
+                bias = 2e-3;
+            ema_tire_measured_mode *mm = &m->modes[k++];
+            mm->family = fam ? EMA_TIRE_FAMILY_OPPOSITE : EMA_TIRE_FAMILY_SAME;
+            mm->n = n;
+            mm->frequency_hz = sqrt(l) / (2.0 * M_PI) * (1.0 + bias + 1e-4 * ema_test_randn(&rs));
+            mm->damping_ratio = 0.03;
+            mm->n_tread_points = 34;
+            mm->band_hz[0] = 20.0;
+            mm->band_hz[1] = 320.0;
+        }
+    m->n_modes = k;
+    ema_diagnose_config cfg;
+    ema_diagnose_config_default(&cfg);
+    cfg.procedure_n_max = -1;
+    ema_diagnose_result *r;
+    assert_int_equal(ema_diagnose_run(m, NULL, &cfg, &r, NULL), EMA_OK);
+    size_t n_alias = 0;
+    for (size_t i = 0; i < r->n_modes; i++) {
+        /* the rule, from the test's truth: an alias of the same pattern within the bandwidth */
+        const ema_tire_measured_mode *mm = &r->modes[i];
+        n_alias += r->uncertainty_source[i] == 2;
+        if (mm->family == EMA_TIRE_FAMILY_SAME && mm->n <= 8)
+            assert_int_not_equal(r->uncertainty_source[i], 2);
+        if (mm->family == EMA_TIRE_FAMILY_SAME && mm->n >= 14 && mm->n <= 20)
+            assert_int_equal(r->uncertainty_source[i], 2);
+    }
+    print_message("# aliasing: %zu modes raised; best %s (shear dAICc %+.1f, shift %.2f sigma)\n",
+                  n_alias, ema_tire_effect_name(r->cand[r->best].effect),
+                  find(r, EMA_TIRE_EFFECT_SIDEWALL_SHEAR)->aicc - r->cand[0].aicc,
+                  find(r, EMA_TIRE_EFFECT_SIDEWALL_SHEAR)->max_shift_sigma);
+    assert_int_equal(r->best, 0);
+    ema_diagnose_result_free(r);
+    ema_tire_measured_free(m);
+}
+
 /* The scale: a truth with another tread mass (23 kg/m against the start's 20.15) is identified
  * in the start's scale, every stiffness and mass times 20.15 / 23; the ratios come back. */
 static void test_scale(void **state)
@@ -609,6 +709,8 @@ int main(void)
         cmocka_unit_test(test_hidden_nonuniformity),
         cmocka_unit_test(test_hidden_sensor),
         cmocka_unit_test(test_scale),
+        cmocka_unit_test(test_matter_rule),
+        cmocka_unit_test(test_aliasing),
         cmocka_unit_test(test_paper_table),
         cmocka_unit_test(test_cross_validation),
     };
