@@ -1,5 +1,5 @@
 # Every library module is one file in src/; a module is built as soon as its file exists.
-lib_modules = ['status', 'util', 'json', 'campaign', 'recording', 'hits', 'window', 'frf', 'frfset',
+lib_modules = ['status', 'util', 'json', 'campaign', 'recording', 'hits', 'window', 'frf', 'frf_run', 'frfset',
   'uff', 'uff_write', 'modes', 'lsce', 'lsfd', 'stab', 'plscf', 'wavenumber', 'synth', 'mac', 'tire', 'tire_fd', 'tire_effects', 'tire_fit', 'tire_measured',
   'simulate', 'diagnose', 'plot', 'report', 'report_plot', 'report_page']
 lib_sources = []

@@ -59,7 +59,10 @@ static void documented_example(void **state)
     /* documented defaults */
     assert_int_equal(c->processing.estimator, EMA_H1);
     assert_close(c->processing.trigger_level, 0.1, 0, 0);
-    assert_close(c->processing.exp_window_end, 1.0, 0, 0);
+    /* 0: chosen from the data by the run (none when the responses decay within the block) */
+    assert_close(c->processing.exp_window_end, 0.0, 0, 0);
+    assert_close(c->processing.block_s, 0.0, 0, 0);
+    assert_close(c->processing.pulse_drop_db, 20.0, 0, 0);
     ema_campaign_free(c);
 }
 

@@ -1,8 +1,12 @@
-/* FRF estimation against closed-form responses of 1- and 2-DOF systems. */
+/* FRF estimation against closed-form responses of 1- and 2-DOF systems: the estimator alone, and
+ * whole campaign runs on recordings written here (half-sine hits at 5120 Hz, not what `ema
+ * simulate` makes) with every processing setting left to the data. */
 #include <complex.h>
+#include <sndfile.h>
 #include <string.h>
 
 #include "ema_test.h"
+#include "ema/campaign.h"
 #include "ema/frf.h"
 #include "ema/window.h"
 
@@ -473,6 +477,422 @@ static void bad_configurations(void **state)
     ema_frf_estimator_destroy(NULL);
 }
 
+/* ---- campaign runs with the settings chosen from the data ---------------------------------- */
+
+static char tmpdir[256];
+
+/* Displacement and velocity of a unit-mass mode driven by the half-sine f(t) = F0 sin(pi t / T)
+ * on [0, T], closed form (sin(W t) = (e^{iWt} - e^{-iWt}) / 2i, same convolution as above). */
+static void mode_response_halfsine(double wn, double zeta, double F0, double T, double t,
+                                   double *x, double *v)
+{
+    if (t <= 0) {
+        *x = *v = 0;
+        return;
+    }
+    double wd = wn * sqrt(1 - zeta * zeta);
+    double complex lam = -zeta * wn + I * wd, lamc = conj(lam);
+    double W = M_PI / T;
+    const double complex mu[2] = {I * W, -I * W};
+    const double complex c[2] = {1.0 / (2.0 * I), -1.0 / (2.0 * I)};
+    double complex xs = 0, vs = 0;
+    for (int q = 0; q < 2; q++) {
+        double complex a = seg(lam, mu[q], t, T), b = seg(lamc, mu[q], t, T);
+        xs += c[q] * (a - b);
+        vs += c[q] * (lam * a - lamc * b);
+    }
+    *x = creal(F0 * xs / (2.0 * I * wd));
+    *v = creal(F0 * vs / (2.0 * I * wd));
+}
+
+/* |F(f)| / F(0) of a half-sine pulse of length T: |cos(pi f T)| / |1 - (2 f T)^2|. */
+static double halfsine_level(double f, double T)
+{
+    double u = 2.0 * f * T;
+    if (fabs(u - 1.0) < 1e-9)
+        return M_PI / 4.0;
+    return fabs(cos(M_PI * f * T) / (1.0 - u * u));
+}
+
+/* First frequency where the half-sine's spectrum falls drop_db below its 0 Hz level. */
+static double halfsine_drop_hz(double T, double drop_db)
+{
+    double lim = pow(10.0, -drop_db / 20.0), lo = 0, hi = 1.0 / T;
+    while (halfsine_level(hi, T) >= lim)
+        hi *= 1.01;
+    /* the level falls monotonically up to its first zero at 1.5 / T */
+    for (int it = 0; it < 200; it++) {
+        double mid = 0.5 * (lo + hi);
+        if (halfsine_level(mid, T) >= lim)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
+/* Driving-point accelerance of unit-mass modes with residues phi2[r], at the Laplace variable s:
+ * sum phi2 s^2 / (s^2 + 2 zeta wn s + wn^2). */
+static double complex accelerance_s(const modal_model *m, const double *phi2, double complex s)
+{
+    double complex h = 0;
+    for (int r = 0; r < m->n_modes; r++)
+        h += phi2[r] * s * s / (s * s + 2.0 * m->zeta[r] * m->wn[r] * s + m->wn[r] * m->wn[r]);
+    return h;
+}
+
+typedef struct {
+    double fs_hz;
+    double pulse_s;
+    double rec_s;            /* recording length */
+    int n_hits;
+    double first_hit_s, period_s;
+    double force_scale;      /* physical value (N) of a sample of 1.0 */
+    double extra_pulse_s;    /* > 0: a small second pulse this long after the first hit */
+    double extra_level;      /* its size against the hit's */
+} rec_plan;
+
+/* A 2-channel float WAV: force (stored as N / force_scale) and the acceleration of the modes,
+ * exact at every sample. */
+static void write_recording(const char *path, const rec_plan *rp, const modal_model *m,
+                            const double *phi2)
+{
+    size_t n = (size_t)llround(rp->rec_s * rp->fs_hz);
+    double *inter = calloc(2 * n, sizeof *inter);
+    assert_non_null(inter);
+    for (int h = 0; h < rp->n_hits + (rp->extra_pulse_s > 0); h++) {
+        int extra = h == rp->n_hits;
+        double t0 = extra ? rp->first_hit_s + rp->extra_pulse_s : rp->first_hit_s + h * rp->period_s;
+        double F0 = extra ? 180.0 * rp->extra_level : 180.0 * (1.0 + 0.13 * h);
+        for (size_t k = 0; k < n; k++) {
+            double t = (double)k / rp->fs_hz - t0;
+            if (t < 0)
+                continue;
+            double f = t <= rp->pulse_s ? F0 * sin(M_PI * t / rp->pulse_s) : 0.0, a = 0;
+            for (int r = 0; r < m->n_modes; r++) {
+                double x, v;
+                mode_response_halfsine(m->wn[r], m->zeta[r], F0, rp->pulse_s, t, &x, &v);
+                a += phi2[r] * (f - 2.0 * m->zeta[r] * m->wn[r] * v - m->wn[r] * m->wn[r] * x);
+            }
+            inter[2 * k] += f / rp->force_scale;
+            inter[2 * k + 1] += a;
+        }
+    }
+    SF_INFO info;
+    memset(&info, 0, sizeof info);
+    info.samplerate = (int)rp->fs_hz;
+    info.channels = 2;
+    info.format = SF_FORMAT_WAV | SF_FORMAT_DOUBLE;
+    SNDFILE *sf = sf_open(path, SFM_WRITE, &info);
+    assert_non_null(sf);
+    assert_int_equal(sf_writef_double(sf, inter, (sf_count_t)n), (sf_count_t)n);
+    sf_close(sf);
+    free(inter);
+}
+
+/* A campaign of n_rec recordings of node 1 with the processing block `processing` ("" = none). */
+static ema_campaign *campaign_of(const char *name, int n_rec, const rec_plan *rp,
+                                 const modal_model *m, const double *phi2,
+                                 const char *processing)
+{
+    char path[600];
+    snprintf(path, sizeof path, "%s/%s.json", tmpdir, name);
+    FILE *fp = fopen(path, "w");
+    assert_non_null(fp);
+    fprintf(fp, "{\"format\": \"ema-campaign-1\", \"frf_type\": \"accelerance\",\n"
+                " \"points\": [{\"node\": 1, \"label\": \"P\"}],\n"
+                " \"channels\": [{\"channel\": 1, \"quantity\": \"force\", \"unit\": \"N\", "
+                "\"scale\": %.17g},\n"
+                "  {\"channel\": 2, \"quantity\": \"acceleration\", \"unit\": \"m/s^2\", "
+                "\"node\": 1, \"scale\": 1}],\n \"recordings\": [",
+            rp->force_scale);
+    for (int i = 0; i < n_rec; i++) {
+        char rec[700];
+        snprintf(rec, sizeof rec, "%s/%s-%d.wav", tmpdir, name, i + 1);
+        write_recording(rec, rp, m, phi2);
+        fprintf(fp, "%s{\"file\": \"%s-%d.wav\", \"excitation_node\": 1}", i ? ", " : "", name,
+                i + 1);
+    }
+    fprintf(fp, "]%s%s}\n", processing[0] ? ", \"processing\": " : "", processing);
+    fclose(fp);
+    ema_campaign *c = NULL;
+    ema_error err;
+    if (ema_campaign_read(path, &c, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    return c;
+}
+
+static int is_7_smooth(size_t n)
+{
+    for (size_t p = 2; p <= 7; p++)
+        while (n > 1 && n % p == 0)
+            n /= p;
+    return n == 1;
+}
+
+/* Errors of the FRF against H(i w + 1/tau): the worst relative error over the lines from f_lo Hz,
+ * and the worst absolute error over the lines from 1 Hz against the largest |H|. (Below some
+ * 20 Hz an accelerance is so small that the aliases of the unfiltered half-sine, about 2e-4 of
+ * H at fs times F(0), dominate it.) */
+static double frf_errors(const ema_frf_set *set, const modal_model *m, const double *phi2,
+                         double tau_s, double f_lo, double *f_worst, double *abs_err)
+{
+    double worst = 0, shift = tau_s > 0 ? 1.0 / tau_s : 0.0, hmax = 0, amax = 0;
+    *f_worst = 0;
+    for (size_t k = 0; k < set->n_freq; k++) {
+        double f = ema_frf_set_freq(set, k);
+        if (f < 1.0)
+            continue;
+        double complex want = accelerance_s(m, phi2, I * 2.0 * M_PI * f + shift);
+        hmax = fmax(hmax, cabs(want));
+        amax = fmax(amax, cabs(set->h[k] - want));
+        double e = cabs(set->h[k] - want) / cabs(want);
+        if (f >= f_lo && e > worst)
+            worst = e, *f_worst = f;
+    }
+    *abs_err = amax / hmax;
+    return worst;
+}
+
+static modal_model two_modes(double zeta0, double zeta1, double *phi2)
+{
+    modal_model m;
+    memset(&m, 0, sizeof m);
+    m.n_modes = 2;
+    m.wn[0] = 2 * M_PI * 61.3;
+    m.wn[1] = 2 * M_PI * 147.9;
+    m.zeta[0] = zeta0;
+    m.zeta[1] = zeta1;
+    phi2[0] = 0.41;
+    phi2[1] = 0.23;
+    return m;
+}
+
+/* Hits every 2.5 s from 0.2 s in 7.5 s: 11801 frames fit every hit (a prime). No processing
+ * block: the block is the largest 2^a 3^b 5^c 7^d length within them, the band ends where the
+ * half-sine's spectrum is 20 dB down, no exponential window (the modes decay), and the FRF is the
+ * closed form. */
+static void halfsine_campaign_defaults_from_data(void **state)
+{
+    (void)state;
+    double phi2[2];
+    modal_model m = two_modes(0.021, 0.034, phi2);
+    rec_plan rp = {5120, 0.006, 7.5, 3, 0.2, 2.5, 250.0, 0, 0};
+    ema_campaign *c = campaign_of("halfsine", 2, &rp, &m, phi2, "");
+    ema_frf_set *set = NULL;
+    ema_frf_report *rep = NULL;
+    ema_error err;
+    if (ema_frf_run(c, NULL, &set, &rep, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    /* the block: every hit has 2.305 s (11801 frames) up to the next block or the file end */
+    size_t room = (size_t)((2.3 + 0.005) * 5120);
+    assert_int_equal(rep->block_room, room);
+    assert_true(rep->block_from_data);
+    size_t want_len = room;
+    while (!is_7_smooth(want_len))
+        want_len--;
+    print_message("# block %zu frames (room %zu), line spacing %.5f Hz\n", rep->block_len, room,
+                  rep->df_hz);
+    assert_int_equal(rep->block_len, want_len);
+    assert_close(set->df_hz, 5120.0 / (double)want_len, 1e-12, 0);
+    for (int i = 0; i < 2; i++)
+        assert_int_equal(rep->recordings[i].n_accepted, 3);
+    /* the band: where |F(f)| / F(0) of a 6 ms half-sine is 20 dB down */
+    double f20 = halfsine_drop_hz(0.006, 20.0), df = set->df_hz;
+    print_message("# band 0-%.3f Hz from the data; the half-sine is 20 dB down at %.3f Hz\n",
+                  rep->band_hi_hz, f20);
+    assert_true(rep->band_from_data);
+    /* within a line, give or take the aliases of the sampled pulse (a tenth of a line) */
+    assert_true(rep->band_hi_hz <= f20 + 0.1 * df && rep->band_hi_hz > f20 - df);
+    assert_close(ema_frf_set_freq(set, set->n_freq - 1), rep->band_hi_hz, 1e-12, 0);
+    assert_close(set->f0_hz, 0.0, 0, 0);
+    assert_close(rep->band_drop_hz, rep->band_hi_hz + df, 1e-9, 0);
+    assert_true(rep->band_edge_db >= -20.0 && rep->band_edge_db < -19.5);
+    /* no exponential window: the modes decay in the block */
+    assert_true(rep->exp_window_from_data);
+    assert_close(rep->exp_tau_s, 0.0, 0, 0);
+    assert_close(set->exp_window_tau_s, 0.0, 0, 0);
+    /* the FRF against the closed form, every line from 5 Hz to the band's end */
+    double fw, ea, e = frf_errors(set, &m, phi2, 0.0, 20.0, &fw, &ea);
+    print_message("# FRF against the closed form: worst relative error %.2e at %.1f Hz from 20 Hz, "
+                  "worst error %.2e of max |H| from 1 Hz\n", e, fw, ea);
+    assert_true(e < 0.01);
+    assert_true(ea < 1e-3);
+    for (size_t k = 0; k < set->n_freq; k++)
+        if (ema_frf_set_freq(set, k) >= 5.0)
+            assert_close(set->coherence[k], 1.0, 0, 1e-6);
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
+/* One hit per recording: the block runs to the file end (as long as fits, FFT-friendly). */
+static void one_hit_per_recording(void **state)
+{
+    (void)state;
+    double phi2[2];
+    modal_model m = two_modes(0.02, 0.03, phi2);
+    rec_plan rp = {5120, 0.006, 3.0, 1, 0.31, 0, 1.0, 0, 0};
+    ema_campaign *c = campaign_of("onehit", 3, &rp, &m, phi2, "");
+    ema_frf_set *set = NULL;
+    ema_frf_report *rep = NULL;
+    ema_error err;
+    if (ema_frf_run(c, NULL, &set, &rep, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    size_t n = 3 * 5120, start = (size_t)llround(0.31 * 5120) + 1 - (size_t)llround(0.005 * 5120);
+    print_message("# block %zu frames of %zu recorded after the block start\n", rep->block_len,
+                  rep->block_room);
+    assert_true(rep->block_room <= n - start + 1 && rep->block_room + 2 >= n - start);
+    assert_true(is_7_smooth(rep->block_len) && rep->block_len <= rep->block_room);
+    for (size_t k = rep->block_len + 1; k <= rep->block_room; k++)
+        assert_false(is_7_smooth(k));
+    double fw, ea, e = frf_errors(set, &m, phi2, 0.0, 20.0, &fw, &ea);
+    print_message("# FRF against the closed form: worst relative error %.2e at %.1f Hz from 20 Hz, "
+                  "worst error %.2e of max |H| from 1 Hz\n", e, fw, ea);
+    assert_true(e < 0.01);
+    assert_true(ea < 1e-3);
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
+/* A lightly damped mode that has not decayed by the block end: the default is the weakest
+ * exponential window that makes it decay, and the FRF is then exactly the structure's with every
+ * pole moved left by 1/tau: H(i w + 1/tau). */
+static void undecayed_responses_get_an_exponential_window(void **state)
+{
+    (void)state;
+    double phi2[2];
+    modal_model m = two_modes(0.0019, 0.03, phi2);
+    rec_plan rp = {5120, 0.006, 7.5, 3, 0.2, 2.5, 250.0, 0, 0};
+    ema_campaign *c = campaign_of("undecayed", 1, &rp, &m, phi2, "");
+    ema_frf_set *set = NULL;
+    ema_frf_report *rep = NULL;
+    ema_error err;
+    if (ema_frf_run(c, NULL, &set, &rep, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    print_message("# tail without window %.1f %% of the peak; window to %.4f, tau %.4f s\n",
+                  100 * rep->tail_worst, rep->exp_window_end, rep->exp_tau_s);
+    /* without a window the tail is well above the 2 % limit: exp(-zeta w T) = 0.19 */
+    assert_true(rep->tail_worst > 0.05);
+    assert_true(rep->exp_window_from_data);
+    assert_true(rep->exp_window_end >= 0.01 && rep->exp_window_end < 0.5);
+    assert_close(rep->exp_tau_s, -rep->block_s / log(rep->exp_window_end), 1e-12, 0);
+    assert_close(set->exp_window_tau_s, rep->exp_tau_s, 0, 0);
+    /* the next hits come 2.5 s later, while the first still rings: they are not measured */
+    const ema_frf_recording_report *r = &rep->recordings[0];
+    assert_int_equal(r->n_found, 3);
+    assert_int_equal(r->n_accepted, 1);
+    assert_int_equal(r->hits[0].verdict, EMA_HIT_OK);
+    for (int h = 1; h < 3; h++) {
+        print_message("# hit %d: %s\n", h + 1, r->hits[h].reason);
+        assert_int_equal(r->hits[h].verdict, EMA_HIT_NOT_AT_REST);
+    }
+    /* windowed to 1 % of the peak, the block's truncation is the error left: within a few % of
+     * H around each mode, 2.5 % of the largest |H| anywhere */
+    double fw, ea, e = frf_errors(set, &m, phi2, rep->exp_tau_s, 20.0, &fw, &ea);
+    print_message("# FRF against H(i w + 1/tau): worst relative error %.2e at %.1f Hz from 20 Hz, "
+                  "worst error %.2e of max |H|\n", e, fw, ea);
+    assert_true(ea < 0.025);
+    for (int r = 0; r < 2; r++) {
+        double fn = m.wn[r] / (2 * M_PI), zw = m.zeta[r] + 1.0 / (rep->exp_tau_s * m.wn[r]);
+        double worst = 0;
+        for (size_t k = 0; k < set->n_freq; k++) {
+            double f = ema_frf_set_freq(set, k);
+            if (fabs(f - fn) > 3 * zw * fn)
+                continue;
+            double complex want = accelerance_s(&m, phi2, I * 2 * M_PI * f + 1.0 / rep->exp_tau_s);
+            worst = fmax(worst, cabs(set->h[k] - want) / cabs(want));
+        }
+        print_message("# mode at %.1f Hz (windowed damping ratio %.4f): worst relative error "
+                      "%.2e\n", fn, zw, worst);
+        assert_true(worst < 0.03);
+    }
+    /* and not the unwindowed one: at the lightly damped peak they differ by the added damping */
+    double ew = frf_errors(set, &m, phi2, 0.0, 20.0, &fw, &ea);
+    assert_true(ew > 0.5);
+    /* a window given in the campaign is honoured */
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+    c = campaign_of("undecayed-given", 1, &rp, &m, phi2, "{\"exp_window_end\": 0.02}");
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_OK);
+    assert_false(rep->exp_window_from_data);
+    assert_close(rep->exp_tau_s, -rep->block_s / log(0.02), 1e-12, 0);
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
+/* With a band given, hits whose pulse is too long for it are rejected, and every recording is
+ * still examined (the table lists them all); without a band the same recordings give the band of
+ * their pulse. */
+static void pulse_check_only_against_a_given_band(void **state)
+{
+    (void)state;
+    double phi2[2];
+    modal_model m = two_modes(0.02, 0.03, phi2);
+    rec_plan rp = {5120, 0.006, 3.0, 1, 0.3, 0, 1.0, 0, 0};
+    ema_campaign *c = campaign_of("band", 3, &rp, &m, phi2, "{\"band_hz\": [0, 1000]}");
+    ema_frf_set *set = NULL;
+    ema_frf_report *rep = NULL;
+    ema_error err;
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_ENODATA);
+    print_message("# %s\n", err.detail);
+    assert_null(set);
+    assert_non_null(strstr(err.detail, "band-1.wav: no accepted hit"));
+    assert_non_null(strstr(err.detail, "pulse too long for the band"));
+    assert_non_null(strstr(err.detail, "2 more recordings without an accepted hit"));
+    for (int i = 0; i < 3; i++) {
+        assert_true(rep->recordings[i].read);
+        assert_int_equal(rep->recordings[i].n_found, 1);
+        assert_int_equal(rep->recordings[i].hits[0].verdict, EMA_HIT_PULSE_TOO_LONG);
+    }
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+    c = campaign_of("band", 3, &rp, &m, phi2, "{\"pulse_drop_db\": 10}");
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_OK);
+    double f10 = halfsine_drop_hz(0.006, 10.0);
+    print_message("# band 0-%.3f Hz at 10 dB; the half-sine is 10 dB down at %.3f Hz\n",
+                  rep->band_hi_hz, f10);
+    assert_true(rep->band_hi_hz <= f10 + 0.1 * rep->df_hz && rep->band_hi_hz > f10 - rep->df_hz);
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
+/* A second pulse below the trigger level but above double_hit_level, with a force channel whose
+ * samples are not in newtons (scale 250): a double hit, whatever the scale. */
+static void double_hit_found_at_any_force_scale(void **state)
+{
+    (void)state;
+    double phi2[2];
+    modal_model m = two_modes(0.02, 0.03, phi2);
+    rec_plan rp = {5120, 0.006, 7.5, 3, 0.2, 2.5, 250.0, 0.4, 0.08};
+    ema_campaign *c = campaign_of("double", 1, &rp, &m, phi2, "");
+    ema_frf_set *set = NULL;
+    ema_frf_report *rep = NULL;
+    ema_error err;
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_OK);
+    const ema_frf_recording_report *r = &rep->recordings[0];
+    assert_int_equal(r->n_found, 3);
+    assert_int_equal(r->n_accepted, 2);
+    assert_int_equal(r->hits[0].verdict, EMA_HIT_DOUBLE);
+    print_message("# %s\n", r->hits[0].reason);
+    /* the check reports where the second pulse first exceeds 5 % of the first's peak: on its
+     * rise, 398.3 ms after the first peak */
+    assert_non_null(strstr(r->hits[0].reason, "double hit: second pulse 398."));
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
+static int setup_campaigns(void **state)
+{
+    (void)state;
+    return ema_test_tmpdir(tmpdir, sizeof tmpdir) ? 0 : -1;
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -484,6 +904,11 @@ int main(void)
         cmocka_unit_test(mobility_from_acceleration),
         cmocka_unit_test(pulse_too_long_is_rejected),
         cmocka_unit_test(bad_configurations),
+        cmocka_unit_test(halfsine_campaign_defaults_from_data),
+        cmocka_unit_test(one_hit_per_recording),
+        cmocka_unit_test(undecayed_responses_get_an_exponential_window),
+        cmocka_unit_test(pulse_check_only_against_a_given_band),
+        cmocka_unit_test(double_hit_found_at_any_force_scale),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    return cmocka_run_group_tests(tests, setup_campaigns, NULL);
 }

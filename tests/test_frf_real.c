@@ -83,7 +83,8 @@ static void clip_response(double *f, double *x, size_t n)
         x[k] = fmax(-0.5 * m, fmin(0.5 * m, x[k]));
 }
 
-static void write_campaign(const char *path, const char *const *files, size_t n)
+static void write_campaign_with(const char *path, const char *const *files, size_t n,
+                                const char *processing)
 {
     char data[512];
     ema_test_data(data, sizeof data, "impact-siso");
@@ -99,8 +100,40 @@ static void write_campaign(const char *path, const char *const *files, size_t n)
                 " \"recordings\": [");
     for (size_t i = 0; i < n; i++)
         fprintf(fp, "%s{\"file\": \"%s\", \"excitation_node\": 1}", i ? ", " : "", files[i]);
-    fprintf(fp, "],\n \"processing\": {\"band_hz\": [100, 5000], \"estimator\": \"H1\"}}\n");
+    fprintf(fp, "]%s%s}\n", processing[0] ? ",\n \"processing\": " : "", processing);
     fclose(fp);
+}
+
+static void write_campaign(const char *path, const char *const *files, size_t n)
+{
+    write_campaign_with(path, files, n, "{\"band_hz\": [100, 5000], \"estimator\": \"H1\"}");
+}
+
+/* The resonances known from an independent H1 estimate: true local maxima within 0.3 %, with
+ * coherence above 0.99 around them. */
+static void check_resonances(const ema_frf_set *set)
+{
+    /* resonances known from an independent H1 estimate */
+    const double res[4] = {900, 2640, 3669, 3690};
+    for (int r = 0; r < 4; r++) {
+        size_t best = 0;
+        double bm = 0;
+        for (size_t k = 0; k < set->n_freq; k++) {
+            double f = ema_frf_set_freq(set, k);
+            if (fabs(f - res[r]) <= 0.004 * res[r] && cabs(set->h[k]) > bm)
+                bm = cabs(set->h[k]), best = k;
+        }
+        /* a true local maximum, not the edge of the search window */
+        assert_true(best > 0 && best + 1 < set->n_freq);
+        assert_true(cabs(set->h[best]) > cabs(set->h[best - 1]));
+        assert_true(cabs(set->h[best]) > cabs(set->h[best + 1]));
+        double f = ema_frf_set_freq(set, best);
+        print_message("# resonance near %.0f Hz: %.0f Hz, |H| = %.1f, coherence %.5f\n", res[r],
+                      f, cabs(set->h[best]), set->coherence[best]);
+        assert_close(f, res[r], 0.003, 0);
+        for (long d = -2; d <= 2; d++)
+            assert_true(set->coherence[best + d] > 0.99);
+    }
 }
 
 static void known_resonances_and_coherence(void **state)
@@ -129,27 +162,7 @@ static void known_resonances_and_coherence(void **state)
         assert_int_equal(rep->recordings[k].n_found, 1);
         assert_int_equal(rep->recordings[k].n_accepted, 1);
     }
-    /* resonances known from an independent H1 estimate */
-    const double res[4] = {900, 2640, 3669, 3690};
-    for (int r = 0; r < 4; r++) {
-        size_t best = 0;
-        double bm = 0;
-        for (size_t k = 0; k < set->n_freq; k++) {
-            double f = ema_frf_set_freq(set, k);
-            if (fabs(f - res[r]) <= 0.004 * res[r] && cabs(set->h[k]) > bm)
-                bm = cabs(set->h[k]), best = k;
-        }
-        /* a true local maximum, not the edge of the search window */
-        assert_true(best > 0 && best + 1 < set->n_freq);
-        assert_true(cabs(set->h[best]) > cabs(set->h[best - 1]));
-        assert_true(cabs(set->h[best]) > cabs(set->h[best + 1]));
-        double f = ema_frf_set_freq(set, best);
-        print_message("# resonance near %.0f Hz: %.0f Hz, |H| = %.1f, coherence %.5f\n", res[r],
-                      f, cabs(set->h[best]), set->coherence[best]);
-        assert_close(f, res[r], 0.003, 0);
-        for (long d = -2; d <= 2; d++)
-            assert_true(set->coherence[best + d] > 0.99);
-    }
+    check_resonances(set);
     /* accelerance of a lightly damped mode: imaginary part dominates at the peak, positive */
     size_t k900 = 800;
     assert_true(cimag(set->h[k900]) > 0.9 * cabs(set->h[k900]));
@@ -216,6 +229,104 @@ static void spoiled_hits_rejected_with_reason(void **state)
     ema_campaign_free(c);
 }
 
+/* The same five recordings with no processing block: the band comes from their force spectrum.
+ * Independent reference: the force spectrum computed here by direct summation over each pulse
+ * (offset before it removed, 2.7 ms after the peak, no window), averaged over the hits after
+ * normalising each to its 0 Hz value; and the README's pulse length, 0.16 to 0.2 ms, whose
+ * half-sine would be 20 dB down between 1.3 / 0.2 ms and 1.3 / 0.16 ms. */
+static void defaults_from_the_data(void **state)
+{
+    (void)state;
+    char files[5][512], camp[512];
+    const char *fp[5];
+    for (int k = 0; k < 5; k++) {
+        char rel[64];
+        snprintf(rel, sizeof rel, "impact-siso/impact_%d.wav", k + 1);
+        ema_test_data(files[k], sizeof files[k], rel);
+        fp[k] = files[k];
+    }
+    snprintf(camp, sizeof camp, "%s/defaults.json", tmpdir);
+    write_campaign_with(camp, fp, 5, "");
+    ema_campaign *c;
+    ema_error err;
+    assert_int_equal(ema_campaign_read(camp, &c, &err), EMA_OK);
+    ema_frf_set *set;
+    ema_frf_report *rep;
+    if (ema_frf_run(c, NULL, &set, &rep, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    for (int k = 0; k < 5; k++) {
+        assert_true(rep->recordings[k].read);
+        assert_int_equal(rep->recordings[k].n_found, 1);
+        assert_int_equal(rep->recordings[k].n_accepted, 1);
+    }
+    /* one hit per 1 s recording near its start: the block is the recording, 25600 = 2^10 5^2 */
+    assert_int_equal(rep->block_len, 25600);
+    assert_close(set->df_hz, 1.0, 1e-12, 0);
+    assert_close(rep->exp_tau_s, 0.0, 0, 0); /* decays to 0.3 % (README) */
+    /* the reference force spectrum */
+    const double lim = 0.01; /* 20 dB in power */
+    double *mean = calloc(10001, sizeof *mean);
+    assert_non_null(mean);
+    for (int k = 0; k < 5; k++) {
+        ema_recording *r = load(k + 1);
+        const double *f = r->data;
+        size_t peak = 0;
+        for (size_t q = 0; q < 200; q++)
+            if (fabs(f[q]) > fabs(f[peak]))
+                peak = q;
+        size_t start = peak;
+        while (start > 0 && fabs(f[start - 1]) >= 0.02 * fabs(f[peak]))
+            start--;
+        double off = 0;
+        for (size_t q = 0; q < start; q++)
+            off += f[q];
+        off = start ? off / (double)start : 0.0;
+        size_t stop = peak + (size_t)(0.0027 * 25600);
+        double f0 = 0;
+        for (size_t q = 0; q < stop; q++)
+            f0 += f[q] - off;
+        for (int line = 0; line <= 10000; line++) {
+            double complex s = 0;
+            for (size_t q = 0; q < stop; q++)
+                s += (f[q] - off) * cexp(-2.0 * I * M_PI * line * (double)q / 25600.0);
+            mean[line] += creal(s * conj(s)) / (f0 * f0) / 5.0;
+        }
+        ema_recording_free(r);
+    }
+    int cross = 10001;
+    for (int line = 1; line <= 10000; line++)
+        if (mean[line] < lim) {
+            cross = line;
+            break;
+        }
+    free(mean);
+    print_message("# band 0-%g Hz from the data (%.2f dB at its edge); the reference spectrum is "
+                  "20 dB down at %d Hz\n", rep->band_hi_hz, rep->band_edge_db, cross);
+    assert_true(rep->band_from_data);
+    assert_close(rep->band_hi_hz, cross - 1, 0.005, 0);
+    assert_true(rep->band_hi_hz > 1.3 / 0.2e-3 && rep->band_hi_hz < 1.3 / 0.16e-3);
+    assert_close(ema_frf_set_freq(set, set->n_freq - 1), rep->band_hi_hz, 0, 1e-9);
+    check_resonances(set);
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+
+    /* a band the pulse cannot fill: every recording rejected for it, and every one examined */
+    write_campaign_with(camp, fp, 5, "{\"band_hz\": [100, 10000]}");
+    assert_int_equal(ema_campaign_read(camp, &c, &err), EMA_OK);
+    assert_int_equal(ema_frf_run(c, NULL, &set, &rep, &err), EMA_ENODATA);
+    print_message("# %s\n", err.detail);
+    assert_non_null(strstr(err.detail, "impact_1.wav: no accepted hit"));
+    assert_non_null(strstr(err.detail, "4 more recordings"));
+    for (int k = 0; k < 5; k++) {
+        assert_true(rep->recordings[k].read);
+        assert_int_equal(rep->recordings[k].n_found, 1);
+        assert_int_equal(rep->recordings[k].hits[0].verdict, EMA_HIT_PULSE_TOO_LONG);
+    }
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -227,6 +338,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(known_resonances_and_coherence),
         cmocka_unit_test(spoiled_hits_rejected_with_reason),
+        cmocka_unit_test(defaults_from_the_data),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

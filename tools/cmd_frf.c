@@ -19,10 +19,16 @@ static void help(void)
     printf("Usage: ema frf CAMPAIGN.json -o FRF.uff [options]\n"
            "FRFs from the hammer recordings described by an ema-campaign-1 file.\n\n"
            "Finds the hits on the force channel, rejects double hits, overloads, pulses too\n"
-           "long for the band and responses that have not decayed, applies the force and\n"
-           "exponential windows, and averages H1, H2 or Hv with coherence over the accepted\n"
-           "hits of each excitation node. Writes one UFF dataset 58 per (response, excitation)\n"
-           "pair (function type 4) and one coherence dataset (function type 6) per pair.\n\n"
+           "long for a band given, hits that come while the responses still move and responses\n"
+           "that have not decayed, applies the force and exponential windows, and averages H1,\n"
+           "H2 or Hv with coherence over the accepted hits of each excitation node. Writes one\n"
+           "UFF dataset 58 per (response, excitation) pair (function type 4) and one coherence\n"
+           "dataset (function type 6) per pair.\n\n"
+           "Settings the campaign's processing block leaves out are chosen from the data and\n"
+           "printed on stderr: the block length (FFT-friendly, with its line spacing), the\n"
+           "exponential window (none when the responses decay in the block) and the band (up\n"
+           "to where the averaged force spectrum is pulse_drop_db, 20 dB, below its 0 Hz level,\n"
+           "at most fs/2.56).\n\n"
            "Options:\n"
            "  -o, --output FILE      UFF output ('-' for stdout)\n"
            "      --estimator E      H1, H2 or Hv (default: the campaign's, else H1)\n"
@@ -31,7 +37,7 @@ static void help(void)
            "      --csv DIR          also write DIR/FRF_<resp>_<ref>.csv\n"
            "                         (frequency_hz,real,imag,coherence)\n"
            "  -j, --threads N        worker threads (default: one per core)\n"
-           "  -q, --quiet            no table, no progress\n"
+           "  -q, --quiet            no table, no progress, no lines about the settings chosen\n"
            "  -h, --help             this text\n\n"
            "The table lists per recording the hits found, accepted and rejected (with reasons)\n"
            "and the smallest coherence in the band. Exit status: 0 ok, 1 runtime error, 2 usage.\n");
@@ -70,6 +76,66 @@ static int write_csv(const char *dir, const ema_frf_set *set)
     return 0;
 }
 
+/* "2^4 3 5 7^2" */
+static void factors(char *buf, size_t cap, size_t n)
+{
+    static const size_t primes[4] = {2, 3, 5, 7};
+    buf[0] = '\0';
+    for (int i = 0; i < 4; i++) {
+        int e = 0;
+        while (n > 1 && n % primes[i] == 0)
+            n /= primes[i], e++;
+        size_t l = strlen(buf);
+        if (e == 1)
+            snprintf(buf + l, cap - l, "%s%zu", l ? " " : "", primes[i]);
+        else if (e > 1)
+            snprintf(buf + l, cap - l, "%s%zu^%d", l ? " " : "", primes[i], e);
+    }
+    if (n > 1) {
+        size_t l = strlen(buf);
+        snprintf(buf + l, cap - l, "%s%zu", l ? " " : "", n);
+    }
+}
+
+/* How the settings the campaign left out were chosen (stderr). */
+static void print_choices(const ema_campaign *c, const ema_frf_report *rep)
+{
+    if (rep->block_len == 0)
+        return;
+    if (rep->block_from_data) {
+        char f[64];
+        factors(f, sizeof f, rep->block_len);
+        fprintf(stderr,
+                "ema %s: block %zu frames = %.4f s (%s: the largest FFT-friendly length within "
+                "the %zu frames that fit every hit of %s), line spacing %.6g Hz\n",
+                CMD, rep->block_len, rep->block_s, f, rep->block_room,
+                c->recordings[0].file_given, rep->df_hz);
+    }
+    if (rep->exp_window_from_data && rep->exp_tau_s > 0)
+        fprintf(stderr,
+                "ema %s: responses of %s not decayed by the block end (response %d: last 5 %% at "
+                "%.1f %% of its peak, limit %.1f %%): exponential window to %.4g at the block "
+                "end, tau %.4g s, adding the damping ratio 1/(2 pi f tau) (%.3f %% at 50 Hz), "
+                "recorded in the UFF and removed by ema modes\n",
+                CMD, c->recordings[0].file_given, rep->tail_worst_resp, 100.0 * rep->tail_worst,
+                100.0 * c->processing.decay_limit, rep->exp_window_end, rep->exp_tau_s,
+                100.0 / (2.0 * M_PI * 50.0 * rep->exp_tau_s));
+    if (rep->band_from_data && rep->band_hi_hz > 0) {
+        if (isnan(rep->band_drop_hz))
+            fprintf(stderr,
+                    "ema %s: band %g-%g Hz (fs/2.56): the averaged force spectrum stays within "
+                    "%g dB of its 0 Hz level up to there (%.1f dB at the edge)\n",
+                    CMD, rep->band_lo_hz, rep->band_hi_hz, rep->pulse_drop_db, rep->band_edge_db);
+        else
+            fprintf(stderr,
+                    "ema %s: band %g-%g Hz from the data: the averaged force spectrum falls more "
+                    "than %g dB below its 0 Hz level at %g Hz (fs/2.56 = %g Hz); "
+                    "processing.band_hz sets the band\n",
+                    CMD, rep->band_lo_hz, rep->band_hi_hz, rep->pulse_drop_db, rep->band_drop_hz,
+                    rep->band_limit_hz);
+    }
+}
+
 static void print_table(const ema_campaign *c, const ema_frf_report *rep)
 {
     size_t nr = c->n_channels - 1 < 16 ? c->n_channels - 1 : 16;
@@ -86,6 +152,13 @@ static void print_table(const ema_campaign *c, const ema_frf_report *rep)
     printf("  rejections\n");
     for (size_t i = 0; i < rep->n_recordings; i++) {
         const ema_frf_recording_report *r = &rep->recordings[i];
+        if (!r->read) {
+            printf("%-24s %5s %6s %8s ", c->recordings[i].file_given, "-", "-", "-");
+            for (size_t j = 0; j < nr; j++)
+                printf(" %-8s", "-");
+            printf("  not examined (the run stopped on an error)\n");
+            continue;
+        }
         printf("%-24s %5zu %6zu %8zu ", c->recordings[i].file_given, r->n_found, r->n_accepted,
                r->n_found - r->n_accepted);
         for (size_t j = 0; j < nr; j++) {
@@ -103,14 +176,28 @@ static void print_table(const ema_campaign *c, const ema_frf_report *rep)
         printf("\n");
     }
     printf("coh X: smallest coherence in the band of the averaged FRFs at response X\n");
-    printf("sample rate %g Hz, block %.4f s, line spacing %.6g Hz, force window %.4f s\n",
-           rep->fs_hz, rep->block_s, rep->df_hz, rep->force_window_s);
+    printf("sample rate %g Hz, block %.4f s (%zu frames%s), line spacing %.6g Hz, force window "
+           "%.4f s\n",
+           rep->fs_hz, rep->block_s, rep->block_len, rep->block_from_data ? ", from the data" : "",
+           rep->df_hz, rep->force_window_s);
+    if (rep->band_hi_hz > 0) {
+        if (rep->band_from_data)
+            printf("band %g-%g Hz from the data (the averaged force spectrum within %g dB of its "
+                   "0 Hz level; %.1f dB at %g Hz)\n",
+                   rep->band_lo_hz, rep->band_hi_hz, rep->pulse_drop_db, rep->band_edge_db,
+                   rep->band_hi_hz);
+        else
+            printf("band %g-%g Hz (processing.band_hz)\n", rep->band_lo_hz, rep->band_hi_hz);
+    }
     if (rep->exp_tau_s > 0)
-        printf("exponential window time constant %.6g s (added damping ratio 1/(tau*omega), "
-               "recorded in the UFF header and removed by ema modes)\n",
+        printf("exponential window to %.4g at the block end%s, time constant %.6g s (added "
+               "damping ratio 1/(tau*omega), recorded in the UFF header and removed by ema "
+               "modes)\n",
+               rep->exp_window_end, rep->exp_window_from_data ? " (from the data)" : "",
                rep->exp_tau_s);
     else
-        printf("no exponential window\n");
+        printf("no exponential window%s\n",
+               rep->exp_window_from_data ? " (the responses decay within the block)" : "");
 }
 
 int cmd_frf(int argc, char **argv)
@@ -176,6 +263,8 @@ int cmd_frf(int argc, char **argv)
     ema_status st = ema_frf_run(camp, &ro, &set, &rep, &err);
     if (ro.progress)
         cli_progress_done();
+    if (rep && !quiet && st == EMA_OK)
+        print_choices(camp, rep);
     int rc = 0;
     if (st) {
         if (rep && !quiet && st == EMA_ENODATA)

@@ -19,7 +19,7 @@ void ema_processing_default(ema_processing *p)
     p->pretrigger_s = 0.005;
     p->block_s = 0.0;
     p->force_window_s = 0.0;
-    p->exp_window_end = 1.0;
+    p->exp_window_end = 0.0;
     p->double_hit_level = 0.05;
     p->decay_limit = 0.02;
     p->pulse_drop_db = 20.0;

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "ema/hits.h"
+#include "frf_private.h"
 #include "internal.h"
 
 const char *ema_hit_verdict_name(ema_hit_verdict v)
@@ -15,6 +16,7 @@ const char *ema_hit_verdict_name(ema_hit_verdict v)
     case EMA_HIT_PULSE_TOO_LONG: return "pulse too long for the band";
     case EMA_HIT_NOT_DECAYED: return "response not decayed";
     case EMA_HIT_NO_ROOM: return "block does not fit";
+    case EMA_HIT_NOT_AT_REST: return "response not at rest";
     }
     return "unknown";
 }
@@ -30,15 +32,15 @@ void ema_hit_reject(ema_hit *h, ema_hit_verdict v, const char *fmt, ...)
     va_end(ap);
 }
 
-/* Extent of the pulse around frame `peak`: where |f| >= frac |f[peak]|. */
-static void pulse_extent(const double *f, size_t n, size_t peak, double frac, size_t *start,
-                         size_t *end)
+/* Extent of the pulse around frame `peak`: where |f| >= frac |f[peak]| (f[k * s]). */
+static void pulse_extent(const double *f, size_t s, size_t n, size_t peak, double frac,
+                         size_t *start, size_t *end)
 {
-    double lim = frac * fabs(f[peak]);
+    double lim = frac * fabs(f[peak * s]);
     size_t a = peak, b = peak + 1;
-    while (a > 0 && fabs(f[a - 1]) >= lim)
+    while (a > 0 && fabs(f[(a - 1) * s]) >= lim)
         a--;
-    while (b < n && fabs(f[b]) >= lim)
+    while (b < n && fabs(f[b * s]) >= lim)
         b++;
     *start = a;
     *end = b;
@@ -47,13 +49,19 @@ static void pulse_extent(const double *f, size_t n, size_t peak, double frac, si
 ema_status ema_hits_find(const double *force, size_t n, double fs_hz, const ema_processing *p,
                          ema_hit *hits, size_t cap, size_t *n_found, ema_error *err)
 {
+    return ema_hits_find_strided(force, 1, 1.0, n, fs_hz, p, hits, cap, n_found, err);
+}
+
+ema_status ema_hits_find_strided(const double *force, size_t st, double scale, size_t n,
+                                 double fs_hz, const ema_processing *p, ema_hit *hits, size_t cap,
+                                 size_t *n_found, ema_error *err)
+{
     *n_found = 0;
     if (!(fs_hz > 0) || n == 0)
         return ema_fail(err, EMA_EINVAL, "empty force signal");
     double fpeak = 0;
     for (size_t k = 0; k < n; k++)
-        if (fabs(force[k]) > fpeak)
-            fpeak = fabs(force[k]);
+        fpeak = fmax(fpeak, fabs(force[k * st]));
     if (!(fpeak > 0))
         return ema_fail(err, EMA_ENODATA, "force channel is zero everywhere: no hit");
     double thr = p->trigger_level * fpeak;
@@ -64,20 +72,20 @@ ema_status ema_hits_find(const double *force, size_t n, double fs_hz, const ema_
     double last_width = 0;
     int have_last = 0;
     while (k < n) {
-        while (k < n && fabs(force[k]) < thr)
+        while (k < n && fabs(force[k * st]) < thr)
             k++;
         if (k >= n)
             break;
         size_t trig = k;
         /* peak: largest |f| until the force falls back below the trigger level */
         size_t peak = k;
-        while (k < n && fabs(force[k]) >= thr) {
-            if (fabs(force[k]) > fabs(force[peak]))
+        while (k < n && fabs(force[k * st]) >= thr) {
+            if (fabs(force[k * st]) > fabs(force[peak * st]))
                 peak = k;
             k++;
         }
         size_t ps, pe;
-        pulse_extent(force, n, peak, 0.02, &ps, &pe);
+        pulse_extent(force, st, n, peak, 0.02, &ps, &pe);
         if (pe > k)
             k = pe;
         double width = (double)(pe - ps);
@@ -90,7 +98,7 @@ ema_status ema_hits_find(const double *force, size_t n, double fs_hz, const ema_
                                "double hit: second pulse %.1f ms after the first, %.0f %% of its "
                                "peak",
                                1e3 * (double)(peak - prev->peak) / fs_hz,
-                               100.0 * fabs(force[peak]) / fabs(prev->peak_n));
+                               100.0 * fabs(force[peak * st] * scale) / fabs(prev->peak_n));
             last_end = pe;
             continue;
         }
@@ -101,7 +109,7 @@ ema_status ema_hits_find(const double *force, size_t n, double fs_hz, const ema_
             h->peak = peak;
             h->pulse_start = ps;
             h->pulse_end = pe;
-            h->peak_n = force[peak];
+            h->peak_n = force[peak * st] * scale;
             h->block_start = trig > pre ? trig - pre : 0;
             h->lead_zeros = trig > pre ? 0 : pre - trig;
             h->verdict = EMA_HIT_OK;
@@ -141,26 +149,34 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
                (double)block_len / fs_hz, (double)h->block_start / fs_hz, (double)n / fs_hz);
         return;
     }
-    const double *f = chans[force_ch] + h->block_start;
+    ema_hit_check_span(h, span, chans, 1, n_ch, force_ch, bits, fs_hz, p);
+}
+
+void ema_hit_check_span(ema_hit *h, size_t span, const double *const *chans, size_t st,
+                        size_t n_ch, size_t force_ch, int bits, double fs_hz,
+                        const ema_processing *p)
+{
+    const double *f = chans[force_ch] + h->block_start * st;
     size_t pe = h->pulse_end - h->block_start;
-    double lim = p->double_hit_level * fabs(h->peak_n);
+    /* the peak in raw sample values: the force channel is not scaled here */
+    double lim = p->double_hit_level * fabs(f[(h->peak - h->block_start) * st]);
     for (size_t k = pe; k < span; k++)
-        if (fabs(f[k]) > lim) {
+        if (fabs(f[k * st]) > lim) {
             ema_hit_reject(h, EMA_HIT_DOUBLE,
                    "double hit: second pulse %.1f ms after the first, %.0f %% of its peak",
                    1e3 * (double)(k + h->block_start - h->peak) / fs_hz,
-                   100.0 * fabs(f[k]) / fabs(h->peak_n));
+                   100.0 * p->double_hit_level * fabs(f[k * st]) / lim);
             break;
         }
     double full = bits > 0 ? 1.0 - 2.0 * ldexp(1.0, -(bits - 1)) : INFINITY;
     double lsb = bits > 0 ? ldexp(1.0, -(bits - 1)) : 0.0;
     for (size_t c = 0; c < n_ch; c++) {
-        const double *x = chans[c] + h->block_start;
+        const double *x = chans[c] + h->block_start * st;
         /* largest magnitude and how many samples have exactly it, in one pass */
         double xmax = 0;
         size_t at = 0, ties = 0;
         for (size_t k = 0; k < span; k++) {
-            double a = fabs(x[k]);
+            double a = fabs(x[k * st]);
             if (a > xmax)
                 xmax = a, at = k, ties = 1;
             else if (a == xmax)
@@ -180,8 +196,22 @@ void ema_hit_check_block(ema_hit *h, size_t block_len, const double *const *chan
         if (ties >= 3) {
             ema_hit_reject(h, EMA_HIT_OVERLOAD,
                    "overload: channel %zu clipped (%zu samples at %.6g) from %.4f s", c + 1, ties,
-                   x[at], (double)(h->block_start + at) / fs_hz);
+                   x[at * st], (double)(h->block_start + at) / fs_hz);
             return;
         }
     }
+}
+
+size_t ema_fft_smooth_below(size_t max)
+{
+    for (size_t m = max; m > 0; m--) {
+        size_t r = m;
+        static const size_t primes[4] = {2, 3, 5, 7};
+        for (int i = 0; i < 4; i++)
+            while (r % primes[i] == 0)
+                r /= primes[i];
+        if (r == 1)
+            return m;
+    }
+    return 0;
 }

@@ -1,10 +1,13 @@
 /* Reading recordings with libsndfile, file or memory image. */
 #include <math.h>
+#include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sndfile.h>
 
 #include "ema/recording.h"
+#include "frf_private.h"
 #include "internal.h"
 
 void ema_recording_free(ema_recording *r)
@@ -15,9 +18,25 @@ void ema_recording_free(ema_recording *r)
     free(r);
 }
 
-static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, size_t max_frames,
-                           ema_recording **out, ema_error *err)
+/* Any non-finite value among v[0..n)? (exponent bits all ones; an OR over the words, which the
+ * compiler vectorises) */
+static int any_nonfinite(const double *v, size_t n)
 {
+    uint64_t bad = 0;
+    for (size_t k = 0; k < n; k++) {
+        uint64_t u;
+        memcpy(&u, &v[k], sizeof u);
+        bad |= ~u & 0x7ff0000000000000ULL ? 0 : 1;
+    }
+    return bad != 0;
+}
+
+/* Read every frame of sf into b (interleaved), growing b's buffer with the data actually read:
+ * a header is never trusted with an allocation. */
+static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, size_t max_frames,
+                            ema_recbuf *b, ema_error *err)
+{
+    b->n_frames = 0;
     if (info->channels < 1 || info->channels > 1024)
         return ema_fail(err, EMA_EFORMAT, "%s: %d channels: expected 1 to 1024", name,
                         info->channels);
@@ -27,87 +46,134 @@ static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, s
     if (max_frames == 0)
         max_frames = (size_t)1 << 28;
     size_t nch = (size_t)info->channels;
-    /* Start at 64 Ki samples whatever the channel count the header claims, and grow with the
-     * data actually read: a header is never trusted with an allocation. */
-    size_t cap = 65536 / nch < 64 ? 64 : 65536 / nch, n = 0;
+    /* at least 64 Ki samples whatever the channel count the header claims */
+    size_t cap = b->cap / nch, n = 0;
+    if (cap < 64 || cap < 65536 / nch) {
+        cap = 65536 / nch < 64 ? 64 : 65536 / nch;
+        if (cap > max_frames)
+            cap = max_frames;
+        double *t = realloc(b->data, cap * nch * sizeof *t);
+        if (!t)
+            return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+        b->data = t;
+        b->cap = cap * nch;
+    }
     if (cap > max_frames)
         cap = max_frames;
-    double *inter = malloc(cap * nch * sizeof *inter);
-    if (!inter)
-        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
     for (;;) {
         if (n == cap) {
-            if (cap >= max_frames) {
-                free(inter);
+            if (cap >= max_frames)
                 return ema_fail(err, EMA_ENOMEM, "%s: more than %zu frames: too long", name,
                                 max_frames);
-            }
             size_t ncap = cap * 2 > max_frames ? max_frames : cap * 2;
-            double *t = realloc(inter, ncap * nch * sizeof *inter);
-            if (!t) {
-                free(inter);
+            double *t = realloc(b->data, ncap * nch * sizeof *t);
+            if (!t)
                 return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
-            }
-            inter = t;
+            b->data = t;
+            b->cap = ncap * nch;
             cap = ncap;
         }
-        sf_count_t got = sf_readf_double(sf, inter + n * nch, (sf_count_t)(cap - n));
+        sf_count_t got = sf_readf_double(sf, b->data + n * nch, (sf_count_t)(cap - n));
         if (got <= 0)
             break;
         n += (size_t)got;
     }
-    if (sf_error(sf) != SF_ERR_NO_ERROR) {
-        free(inter);
+    if (sf_error(sf) != SF_ERR_NO_ERROR)
         return ema_fail(err, EMA_EFORMAT, "%s: read error: %s", name, sf_strerror(sf));
-    }
-    if (n == 0) {
-        free(inter);
+    if (n == 0)
         return ema_fail(err, EMA_EFORMAT, "%s: no samples (empty or header-only file)", name);
+    if (any_nonfinite(b->data, n * nch))
+        for (size_t k = 0; k < n; k++)
+            for (size_t c = 0; c < nch; c++) {
+                double v = b->data[k * nch + c];
+                if (!isfinite(v))
+                    return ema_fail(err, EMA_EFORMAT, "%s: channel %zu, frame %zu: %s sample",
+                                    name, c + 1, k, isnan(v) ? "NaN" : "infinite");
+            }
+    int sub = info->format & SF_FORMAT_SUBMASK;
+    b->is_float = sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;
+    switch (sub) {
+    case SF_FORMAT_PCM_S8:
+    case SF_FORMAT_PCM_U8: b->bits = 8; break;
+    case SF_FORMAT_PCM_16: b->bits = 16; break;
+    case SF_FORMAT_PCM_24: b->bits = 24; break;
+    case SF_FORMAT_PCM_32: b->bits = 32; break;
+    default: b->bits = 0;
     }
+    b->n_frames = n;
+    b->n_channels = info->channels;
+    b->fs_hz = info->samplerate;
+    return EMA_OK;
+}
+
+void ema_recbuf_free(ema_recbuf *b)
+{
+    if (!b)
+        return;
+    free(b->data);
+    memset(b, 0, sizeof *b);
+}
+
+/* Open path for reading; errors say whether it is missing or not a sound file. */
+static ema_status open_file(const char *path, SF_INFO *info, SNDFILE **out, ema_error *err)
+{
+    memset(info, 0, sizeof *info);
+    *out = sf_open(path, SFM_READ, info);
+    if (!*out) {
+        FILE *fp = fopen(path, "rb");
+        if (!fp)
+            return ema_fail(err, EMA_EIO, "%s: cannot open", path);
+        fclose(fp);
+        return ema_fail(err, EMA_EFORMAT, "%s: not a readable sound file: %s", path,
+                        sf_strerror(NULL));
+    }
+    /* Float files are read as stored; integer files normalised to [-1, 1). */
+    sf_command(*out, SFC_SET_NORM_DOUBLE, NULL, SF_TRUE);
+    return EMA_OK;
+}
+
+ema_status ema_recbuf_read(ema_recbuf *b, const char *path, size_t max_frames, ema_error *err)
+{
+    SF_INFO info;
+    SNDFILE *sf;
+    ema_status st0 = open_file(path, &info, &sf, err);
+    if (st0)
+        return st0;
+    ema_status st = read_into(sf, &info, path, max_frames, b, err);
+    sf_close(sf);
+    return st;
+}
+
+/* A recording (deinterleaved) from what read_into read. */
+static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, size_t max_frames,
+                           ema_recording **out, ema_error *err)
+{
+    ema_recbuf b;
+    memset(&b, 0, sizeof b);
+    ema_status st = read_into(sf, info, name, max_frames, &b, err);
+    if (st) {
+        ema_recbuf_free(&b);
+        return st;
+    }
+    size_t n = b.n_frames, nch = (size_t)b.n_channels;
     ema_recording *r = ema_calloc(1, sizeof *r);
     double *data = malloc(n * nch * sizeof *data); /* every value is written below */
     if (!r || !data) {
         free(r);
         free(data);
-        free(inter);
+        ema_recbuf_free(&b);
         return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
     }
-    /* deinterleave; any NaN or infinity makes the running sum of v * 0 NaN, so the search for
-     * the offending sample runs only then */
-    double poison = 0.0;
     for (size_t k = 0; k < n; k++)
-        for (size_t c = 0; c < nch; c++) {
-            double v = inter[k * nch + c];
-            poison += v * 0.0;
-            data[k + c * n] = v;
-        }
-    if (poison != 0.0 || isnan(poison))
-        for (size_t k = 0; k < n; k++)
-            for (size_t c = 0; c < nch; c++) {
-                double v = inter[k * nch + c];
-                if (!isfinite(v)) {
-                    free(r);
-                    free(data);
-                    free(inter);
-                    return ema_fail(err, EMA_EFORMAT, "%s: channel %zu, frame %zu: %s sample",
-                                    name, c + 1, k, isnan(v) ? "NaN" : "infinite");
-                }
-            }
-    free(inter);
-    int sub = info->format & SF_FORMAT_SUBMASK;
-    r->is_float = sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;
-    switch (sub) {
-    case SF_FORMAT_PCM_S8:
-    case SF_FORMAT_PCM_U8: r->bits = 8; break;
-    case SF_FORMAT_PCM_16: r->bits = 16; break;
-    case SF_FORMAT_PCM_24: r->bits = 24; break;
-    case SF_FORMAT_PCM_32: r->bits = 32; break;
-    default: r->bits = 0;
-    }
+        for (size_t c = 0; c < nch; c++)
+            data[k + c * n] = b.data[k * nch + c];
+    r->is_float = b.is_float;
+    r->bits = b.bits;
     r->n_frames = n;
-    r->n_channels = info->channels;
-    r->fs_hz = info->samplerate;
+    r->n_channels = b.n_channels;
+    r->fs_hz = b.fs_hz;
     r->data = data;
+    ema_recbuf_free(&b);
     *out = r;
     return EMA_OK;
 }
@@ -117,18 +183,10 @@ ema_status ema_recording_read(const char *path, size_t max_frames, ema_recording
 {
     *out = NULL;
     SF_INFO info;
-    memset(&info, 0, sizeof info);
-    SNDFILE *sf = sf_open(path, SFM_READ, &info);
-    if (!sf) {
-        FILE *fp = fopen(path, "rb");
-        if (!fp)
-            return ema_fail(err, EMA_EIO, "%s: cannot open", path);
-        fclose(fp);
-        return ema_fail(err, EMA_EFORMAT, "%s: not a readable sound file: %s", path,
-                        sf_strerror(NULL));
-    }
-    /* Float files are read as stored; integer files normalised to [-1, 1). */
-    sf_command(sf, SFC_SET_NORM_DOUBLE, NULL, SF_TRUE);
+    SNDFILE *sf;
+    ema_status st0 = open_file(path, &info, &sf, err);
+    if (st0)
+        return st0;
     ema_status st = read_all(sf, &info, path, max_frames, out, err);
     sf_close(sf);
     return st;

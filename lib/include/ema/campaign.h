@@ -43,24 +43,33 @@ typedef struct ema_recording_spec {
     int excitation_dir;    /* direction code of the hit (from the point) */
 } ema_recording_spec;
 
-/* Processing settings; every field has a documented default (docs/formats.md). */
+/* Processing settings; every field has a documented default (docs/formats.md). A 0 marks the
+ * settings chosen from the data (ema_frf_run, docs/frf.md). */
 typedef struct ema_processing {
     double band_lo_hz;        /* analysis band, Hz; default 0 */
-    double band_hi_hz;        /* default: 0 = sample rate / 2.56 */
+    double band_hi_hz;        /* default 0 = from the data: up to where the averaged force
+                                 spectrum stays within pulse_drop_db of its 0 Hz level, at most
+                                 sample rate / 2.56 */
     ema_estimator estimator;  /* default EMA_H1 */
     double trigger_level;     /* fraction of the recording's force peak, (0, 1); default 0.1 */
     double pretrigger_s;      /* time kept before the trigger, s, >= 0; default 0.005 */
-    double block_s;           /* block length, s; default 0 = as long as fits for the first hit */
+    double block_s;           /* block length, s; default 0 = the largest FFT-friendly length
+                                 (2^a 3^b 5^c 7^d frames) that fits every hit of the first
+                                 recording */
     double force_window_s;    /* force window length after the trigger, s; default 0 = automatic:
-                                 ten times the pulse length, at least 2 ms */
-    double exp_window_end;    /* value of the exponential window at the block end, (0, 1];
-                                 default 1 = no exponential window */
+                                 ten times the longest pulse of the first recording, >= 2 ms */
+    double exp_window_end;    /* value of the exponential window at the block end, (0, 1] (1 =
+                                 none); default 0 = from the data: none when the responses of the
+                                 first recording decay within the block, else the weakest window
+                                 that makes them decay */
     double double_hit_level;  /* a second pulse above this fraction of the hit's peak inside the
                                  block makes a double hit; default 0.05 */
     double decay_limit;       /* a hit is rejected when the RMS of the last 5 % of a windowed
                                  response block exceeds this fraction of its peak; default 0.02 */
-    double pulse_drop_db;     /* a hit is rejected when the force spectrum falls more than this
-                                 many dB below its low-frequency level inside the band; default 20 */
+    double pulse_drop_db;     /* the band from the data ends where the averaged force spectrum
+                                 falls more than this many dB below its 0 Hz level; with a band
+                                 given, a hit whose force spectrum falls further inside it is
+                                 rejected; default 20 */
 } ema_processing;
 
 /* A campaign read from file. Plain data; ema_campaign_free releases it. */

@@ -84,9 +84,13 @@ typedef struct ema_frf_recording_report {
     double min_coherence_resp[16]; /* the same per response channel (the first 16) */
     size_t n_hits;             /* entries in hits (at most 64 are kept) */
     ema_hit hits[64];
+    int read;                  /* 1 when the recording was read and its hits examined (0 when the
+                                  run stopped on another recording's error first) */
 } ema_frf_recording_report;
 
-/* Summary of a campaign run. Plain data; ema_frf_report_free releases it. */
+/* Summary of a campaign run: the settings used (each either given by the campaign or chosen from
+ * the data, which the *_from_data flags tell) and what happened per recording. Plain data;
+ * ema_frf_report_free releases it. */
 typedef struct ema_frf_report {
     double fs_hz;              /* sample rate of the recordings, Hz */
     double block_s;            /* block length used, s */
@@ -96,6 +100,30 @@ typedef struct ema_frf_report {
     size_t n_samples;          /* samples decoded (frames x channels), all recordings */
     size_t n_recordings;
     ema_frf_recording_report *recordings;
+    /* the analysis band: the lines of the FRFs written (every line to fs/2 with full_band) */
+    double band_lo_hz;
+    double band_hi_hz;
+    int band_from_data;        /* 1: no band_hz given; band_hi_hz is the last line where the
+                                  averaged force spectrum is within pulse_drop_db of its 0 Hz
+                                  level, at most band_limit_hz */
+    double band_limit_hz;      /* the ceiling of a band from the data: fs / 2.56 */
+    double band_drop_hz;       /* first line where the averaged force spectrum is more than
+                                  pulse_drop_db below its 0 Hz level; NaN when it stays within up
+                                  to band_limit_hz */
+    double band_edge_db;       /* the averaged force spectrum at band_hi_hz against its 0 Hz
+                                  level, dB (<= 0) */
+    double pulse_drop_db;      /* the limit used */
+    size_t block_len;          /* frames per block (the FFT length) */
+    int block_from_data;       /* 1: no block_s given: the largest length of the form
+                                  2^a 3^b 5^c 7^d that fits every hit of the first recording */
+    size_t block_room;         /* frames that fit every hit of the first recording */
+    int exp_window_from_data;  /* 1: no exp_window_end given: none when every response of the
+                                  first recording decays in the block, else the weakest window
+                                  that brings its tails to half of decay_limit (down to 0.01) */
+    double exp_window_end;     /* value of the exponential window at the block end (1 = none) */
+    double tail_worst;         /* without exponential window, the largest tail RMS / peak of a
+                                  response of the first recording's hits (the decay check) */
+    int tail_worst_resp;       /* its response channel (1-based among the responses), 0 if none */
 } ema_frf_report;
 
 EMA_API void ema_frf_report_free(ema_frf_report *r);
@@ -113,12 +141,15 @@ typedef struct ema_frf_run_options {
 EMA_API void ema_frf_run_options_default(ema_frf_run_options *o);
 
 /* Run a campaign: read every recording (checked against the campaign: channel count, one sample
- * rate), find and check the hits, window, estimate and average per excitation node. The set has
- * one FRF per (excitation node, response channel), in the order of first appearance of the
- * excitation node, with coherence, the exponential window's time constant and the campaign's
- * points. A recording with no accepted hit is an error (EMA_ENODATA, detail names the file and
- * the reasons). Returns EMA_OK, EMA_EIO, EMA_EFORMAT, EMA_ENODATA, EMA_EINVAL, EMA_ENOMEM.
- * report (may be NULL) receives the report, also on EMA_ENODATA. */
+ * rate), find and check the hits, window, estimate and average per excitation node. Settings the
+ * campaign leaves out are chosen from the data (docs/frf.md): the block length from the first
+ * recording, the exponential window from the decay of its responses, and the band from the
+ * force spectrum averaged over every accepted hit. The set has one FRF per (excitation node,
+ * response channel), in the order of first appearance of the excitation node, with coherence, the
+ * exponential window's time constant and the campaign's points. A recording with no accepted hit
+ * is an error (EMA_ENODATA, detail names the first such file and the reasons; every recording is
+ * still examined, so the report is complete). Returns EMA_OK, EMA_EIO, EMA_EFORMAT, EMA_ENODATA,
+ * EMA_EINVAL, EMA_ENOMEM. report (may be NULL) receives the report, also on EMA_ENODATA. */
 EMA_API ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt,
                                ema_frf_set **out, ema_frf_report **report, ema_error *err);
 

@@ -13,7 +13,8 @@ typedef enum ema_hit_verdict {
     EMA_HIT_OVERLOAD,        /* a channel clipped or at full scale inside the block */
     EMA_HIT_PULSE_TOO_LONG,  /* the force spectrum falls too far inside the band */
     EMA_HIT_NOT_DECAYED,     /* a response has not decayed by the block end */
-    EMA_HIT_NO_ROOM          /* the block runs past the end of the recording or into the next hit */
+    EMA_HIT_NO_ROOM,         /* the block runs past the end of the recording or into the next hit */
+    EMA_HIT_NOT_AT_REST      /* a response still moves (from an earlier hit) when the hit comes */
 } ema_hit_verdict;
 
 /* One hit. Sample indices are frames of the recording. */

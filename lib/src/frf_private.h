@@ -1,0 +1,53 @@
+/* Private helpers of the FRF stage: a recording reader that reuses its buffer and keeps the
+ * frames interleaved (as libsndfile gives them), and the hit functions on strided channels.
+ * Not installed. */
+#ifndef EMA_FRF_PRIVATE_H
+#define EMA_FRF_PRIVATE_H
+
+#include <complex.h>
+#include <stddef.h>
+#include "ema/campaign.h"
+#include "ema/hits.h"
+#include "ema/status.h"
+
+/* A recording held interleaved: channel c, frame k is data[k * n_channels + c]. The buffer is
+ * kept between reads (cap samples) and grows as needed; ema_recbuf_free releases it. */
+typedef struct ema_recbuf {
+    double *data;
+    size_t cap;          /* samples allocated */
+    size_t n_frames;     /* frames read */
+    int n_channels;
+    double fs_hz;
+    int is_float;        /* 1 for float/double sample formats */
+    int bits;            /* bits per sample of integer formats, else 0 */
+} ema_recbuf;
+
+/* Read a whole recording into b (same checks and messages as ema_recording_read). */
+ema_status ema_recbuf_read(ema_recbuf *b, const char *path, size_t max_frames, ema_error *err);
+
+void ema_recbuf_free(ema_recbuf *b);
+
+/* ema_hits_find on channel samples x[k * stride], k < n, times scale (to newtons). */
+ema_status ema_hits_find_strided(const double *x, size_t stride, double scale, size_t n,
+                                 double fs_hz, const ema_processing *p, ema_hit *hits, size_t cap,
+                                 size_t *n_found, ema_error *err);
+
+/* The double-hit and overload checks of ema_hit_check_block over the `span` recorded frames of
+ * a hit's block (from hit->block_start): channel c, frame k is chans[c][k * stride]; force_ch
+ * is in raw sample values like the others. The caller checks the room. */
+void ema_hit_check_span(ema_hit *hit, size_t span, const double *const *chans, size_t stride,
+                        size_t n_ch, size_t force_ch, int bits, double fs_hz,
+                        const ema_processing *p);
+
+/* FRFs (and coherence, when coh is not NULL) of lines first .. first + n_lines - 1 from running
+ * sums: gff[k], gxf[k + j * ld_sums], gxx[k + j * ld_sums] for response j < n_resp; h and coh get
+ * line q of response j at [q + j * ld]. Lines without force or cross spectrum get 0. */
+void ema_frf_from_sums(ema_estimator which, const double *gff, const double complex *gxf,
+                       const double *gxx, size_t ld_sums, size_t first, size_t n_lines,
+                       size_t n_resp, double complex *h, double *coh, size_t ld);
+
+/* Largest n <= max whose only prime factors are 2, 3, 5 and 7 (FFT lengths FFTW does fast);
+ * 0 if max is 0. */
+size_t ema_fft_smooth_below(size_t max);
+
+#endif
