@@ -1,10 +1,19 @@
-/* Benchmark of the FRF stage end to end: decode, hit checks, windows, FFT, spectra, averaging,
- * UFF written. A generated campaign of 34 recordings x 3 hits x 4 channels, 2 s blocks at
- * 5120 Hz (24-bit FLAC), as in a full tire test. Prints time, samples per second and the peak
- * memory of the run (measured in a child process, so the generation does not count). */
+/* Benchmark of the FRF stage end to end (campaign read, decode, hit detection and checks, windows,
+ * FFTs, spectra, averaging, UFF written) against its floor measured in the same run: reading every
+ * sample of the campaign with libsndfile and taking the real FFT of every block with the same
+ * plans, nothing else.
+ *
+ * The reference campaign is a full tire test: 34 recordings of 7.5 s, hits every 2.5 s (three per
+ * recording), 4 channels (force, tread, sidewall, rim), 5120 Hz, as 32-bit float WAV (21 MB) and
+ * as 24-bit FLAC, with no processing block (every setting at its default; EMA_BENCH_PROCESSING
+ * set to a JSON object makes it the campaign's processing block). Each configuration runs in a
+ * child process, best of 5; the load average of the machine is printed with it. EMA_BENCH_KEEP
+ * keeps the campaigns. */
 #include <complex.h>
 #include <math.h>
+#include <pthread.h>
 #include <sndfile.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,6 +25,15 @@
 #include "ema/campaign.h"
 #include "ema/frf.h"
 #include "ema/uff.h"
+#include "fftw_private.h"
+
+#define N_REC 34
+#define N_HITS 3
+#define N_CH 4
+#define FS_HZ 5120.0
+#define HIT_PERIOD_S 2.5
+#define FIRST_HIT_S 0.2
+#define REC_S 7.5
 
 static double now_s(void)
 {
@@ -24,38 +42,39 @@ static double now_s(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-/* Three damped modes per response, driven by half-sine pulses: exact enough for timing. */
-static void make_recording(const char *path, int rec, double fs, int hits, double block_s,
-                           int flac)
+/* Three damped modes per response driven by 2 ms half-sine pulses, plus noise: what matters for
+ * timing is the size and layout of the data, not its exactness. */
+static void make_recording(const char *path, int rec, int flac)
 {
-    size_t per = (size_t)(block_s * fs), n = per * (size_t)hits + (size_t)(0.05 * fs);
-    float *inter = calloc(n * 4, sizeof *inter);
+    size_t n = (size_t)(REC_S * FS_HZ);
+    float *inter = calloc(n * N_CH, sizeof *inter);
     const double fr[3] = {55.6 + rec * 0.1, 131.6, 209.1}, zeta[3] = {0.019, 0.029, 0.024};
     unsigned seed = 12345u + (unsigned)rec;
-    for (int h = 0; h < hits; h++) {
-        size_t t0 = (size_t)(0.02 * fs) + (size_t)h * per;
+    size_t np = (size_t)(0.002 * FS_HZ);
+    for (int h = 0; h < N_HITS; h++) {
+        size_t t0 = (size_t)((FIRST_HIT_S + HIT_PERIOD_S * h) * FS_HZ);
         double amp = 500.0 * (0.8 + 0.4 * ((double)(rand_r(&seed) % 1000) / 1000.0));
-        for (size_t k = 0; k < (size_t)(0.002 * fs); k++)
-            inter[4 * (t0 + k)] += (float)(amp * sin(M_PI * (double)k / (0.002 * fs)) / 2000.0);
-        for (size_t k = 0; k + t0 < n && k < per - (size_t)(0.03 * fs); k++) {
-            double t = (double)k / fs;
-            for (int c = 1; c < 4; c++) {
+        for (size_t k = 0; k < np; k++)
+            inter[N_CH * (t0 + k)] += (float)(amp * sin(M_PI * (double)k / (double)np) / 2000.0);
+        for (size_t k = 0; k + t0 < n; k++) {
+            double t = (double)k / FS_HZ;
+            for (int c = 1; c < N_CH; c++) {
                 double a = 0;
                 for (int m = 0; m < 3; m++) {
                     double w = 2 * M_PI * fr[m];
                     a += (c == 3 ? 0.01 : 1.0) / (double)(c + m) * exp(-zeta[m] * w * t) *
                          sin(w * t);
                 }
-                inter[4 * (t0 + k) + (size_t)c] += (float)(amp * 2e-3 * a / 2.0);
+                inter[N_CH * (t0 + k) + (size_t)c] += (float)(amp * 2e-3 * a / 2.0);
             }
         }
     }
-    for (size_t k = 0; k < n * 4; k++)
+    for (size_t k = 0; k < n * N_CH; k++)
         inter[k] += (float)(1e-5 * ((double)(rand_r(&seed) % 2001) / 1000.0 - 1.0));
     SF_INFO info;
     memset(&info, 0, sizeof info);
-    info.samplerate = (int)fs;
-    info.channels = 4;
+    info.samplerate = (int)FS_HZ;
+    info.channels = N_CH;
     info.format = flac ? SF_FORMAT_FLAC | SF_FORMAT_PCM_24 : SF_FORMAT_WAV | SF_FORMAT_FLOAT;
     SNDFILE *sf = sf_open(path, SFM_WRITE, &info);
     if (!sf) {
@@ -67,17 +86,18 @@ static void make_recording(const char *path, int rec, double fs, int hits, doubl
     free(inter);
 }
 
-static void make_campaign(const char *dir, int n_rec, double fs, int hits, double block_s,
-                          int flac)
+static void make_campaign(const char *dir, int flac)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/campaign.json", dir);
     FILE *fp = fopen(path, "w");
+    if (!fp)
+        exit(1);
     fprintf(fp, "{\"format\": \"ema-campaign-1\", \"name\": \"benchmark\", \"frf_type\": "
                 "\"accelerance\",\n \"points\": [");
-    for (int i = 0; i < n_rec; i++)
+    for (int i = 0; i < N_REC; i++)
         fprintf(fp, "{\"node\": %d, \"part\": \"tread\", \"angle_deg\": %.6f}, ", i + 1,
-                360.0 * i / n_rec);
+                360.0 * i / N_REC);
     fprintf(fp, "{\"node\": 101, \"part\": \"sidewall\"}, {\"node\": 201, \"part\": \"rim\"}],\n"
                 " \"channels\": [{\"channel\": 1, \"quantity\": \"force\", \"unit\": \"N\", "
                 "\"scale\": 2000},\n"
@@ -87,23 +107,178 @@ static void make_campaign(const char *dir, int n_rec, double fs, int hits, doubl
                 "\"scale\": 2},\n"
                 "  {\"channel\": 4, \"quantity\": \"acceleration\", \"unit\": \"m/s^2\", \"node\": 201, "
                 "\"scale\": 2}],\n \"recordings\": [");
-    for (int i = 0; i < n_rec; i++) {
+    for (int i = 0; i < N_REC; i++) {
         char rec[600];
         const char *ext = flac ? "flac" : "wav";
         snprintf(rec, sizeof rec, "%s/T%02d.%s", dir, i + 1, ext);
-        make_recording(rec, i, fs, hits, block_s, flac);
+        make_recording(rec, i, flac);
         fprintf(fp, "%s{\"file\": \"T%02d.%s\", \"excitation_node\": %d}", i ? ", " : "", i + 1,
                 ext, i + 1);
     }
-    fprintf(fp, "],\n \"processing\": {\"band_hz\": [20, 320], \"block_s\": %g, "
-                "\"pretrigger_s\": 0.01}}\n",
-            block_s);
+    const char *pr = getenv("EMA_BENCH_PROCESSING");
+    if (pr)
+        fprintf(fp, "], \"processing\": %s}\n", pr);
+    else
+        fprintf(fp, "]}\n");
     fclose(fp);
 }
 
-/* Run the stage in a child; report its time and peak memory. */
-static int run(const char *dir, int threads, double *sec, long *maxrss_kb, size_t *samples,
-               size_t *n_frf, double *cpu_s)
+/* What a run measured, passed from the child through a pipe. */
+typedef struct {
+    double wall_s, run_s, cpu_s;
+    double n_samples, n_frf, n_lines, block_len, n_blocks;
+    long maxrss_kb;
+} result;
+
+/* The blocks of the stage's run, so that the floor transforms exactly those. */
+typedef struct {
+    size_t block_len;
+    size_t n;
+    size_t rec[N_REC * 64], start[N_REC * 64], lead[N_REC * 64];
+} block_list;
+
+static int stage(const char *dir, int threads, int binary, block_list *bl, result *res)
+{
+    char camp[512], out[512];
+    snprintf(camp, sizeof camp, "%s/campaign.json", dir);
+    snprintf(out, sizeof out, "%s/FRF.uff", dir);
+    double t0 = now_s();
+    ema_campaign *c;
+    ema_error err;
+    ema_frf_set *set;
+    ema_frf_report *rep;
+    ema_frf_run_options o;
+    ema_frf_run_options_default(&o);
+    o.n_threads = threads;
+    if (ema_campaign_read(camp, &c, &err) || ema_frf_run(c, &o, &set, &rep, &err)) {
+        fprintf(stderr, "bench_frf: %s\n", err.detail);
+        return -1;
+    }
+    double t1 = now_s();
+    if (ema_uff_write_frf_set(out, set, binary, &err)) {
+        fprintf(stderr, "bench_frf: %s\n", err.detail);
+        return -1;
+    }
+    res->wall_s = now_s() - t0;
+    res->run_s = t1 - t0;
+    res->n_samples = (double)rep->n_samples;
+    res->n_frf = (double)set->n_frf;
+    res->n_lines = (double)set->n_freq;
+    res->block_len = llround(rep->block_s * rep->fs_hz);
+    res->n_blocks = 0;
+    if (bl) {
+        bl->block_len = (size_t)res->block_len;
+        bl->n = 0;
+    }
+    for (size_t i = 0; i < rep->n_recordings; i++)
+        for (size_t h = 0; h < rep->recordings[i].n_hits; h++) {
+            const ema_hit *hit = &rep->recordings[i].hits[h];
+            if (hit->verdict != EMA_HIT_OK)
+                continue;
+            res->n_blocks += 1;
+            if (bl && bl->n < sizeof bl->rec / sizeof bl->rec[0]) {
+                bl->rec[bl->n] = i;
+                bl->start[bl->n] = hit->block_start;
+                bl->lead[bl->n] = hit->lead_zeros;
+                bl->n++;
+            }
+        }
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+    return 0;
+}
+
+/* ---- the floor: read every sample, FFT every block ------------------------------------------ */
+
+typedef struct {
+    const char *dir;
+    const char *ext;
+    const block_list *bl;
+    atomic_int next;
+    double sink;
+    pthread_mutex_t lock;
+} floor_ctx;
+
+static void *floor_worker(void *arg)
+{
+    floor_ctx *x = arg;
+    size_t L = x->bl->block_len, cap = 0;
+    double *buf = NULL;
+    double *in = fftw_alloc_real(L);
+    fftw_complex *out = fftw_alloc_complex(L / 2 + 1);
+    ema_fftw_lock();
+    fftw_plan plan = fftw_plan_dft_r2c_1d((int)L, in, out, FFTW_ESTIMATE);
+    ema_fftw_unlock();
+    double sink = 0;
+    for (;;) {
+        int i = atomic_fetch_add(&x->next, 1);
+        if (i >= N_REC)
+            break;
+        char path[700];
+        snprintf(path, sizeof path, "%s/T%02d.%s", x->dir, i + 1, x->ext);
+        SF_INFO info;
+        memset(&info, 0, sizeof info);
+        SNDFILE *sf = sf_open(path, SFM_READ, &info);
+        if (!sf)
+            exit(1);
+        size_t nch = (size_t)info.channels, need = (size_t)info.frames * nch;
+        if (need > cap) {
+            free(buf);
+            buf = malloc(need * sizeof *buf);
+            cap = need;
+        }
+        size_t n = 0;
+        sf_count_t got;
+        while (n < (size_t)info.frames &&
+               (got = sf_readf_double(sf, buf + n * nch, (sf_count_t)((size_t)info.frames - n))) > 0)
+            n += (size_t)got;
+        sf_close(sf);
+        for (size_t b = 0; b < x->bl->n; b++) {
+            if (x->bl->rec[b] != (size_t)i)
+                continue;
+            size_t s = x->bl->start[b], lz = x->bl->lead[b];
+            for (size_t c = 0; c < nch; c++) {
+                for (size_t k = 0; k < lz; k++)
+                    in[k] = 0;
+                for (size_t k = lz; k < L; k++)
+                    in[k] = s + k - lz < n ? buf[(s + k - lz) * nch + c] : 0.0;
+                fftw_execute(plan);
+                sink += creal(out[L / 4]);
+            }
+        }
+    }
+    ema_fftw_lock();
+    fftw_destroy_plan(plan);
+    ema_fftw_unlock();
+    fftw_free(in);
+    fftw_free(out);
+    free(buf);
+    pthread_mutex_lock(&x->lock);
+    x->sink += sink;
+    pthread_mutex_unlock(&x->lock);
+    return NULL;
+}
+
+static int floor_run(const char *dir, const char *ext, int threads, const block_list *bl,
+                     result *res)
+{
+    floor_ctx x = {dir, ext, bl, 0, 0.0, PTHREAD_MUTEX_INITIALIZER};
+    double t0 = now_s();
+    pthread_t th[8];
+    for (int t = 1; t < threads; t++)
+        pthread_create(&th[t], NULL, floor_worker, &x);
+    floor_worker(&x);
+    for (int t = 1; t < threads; t++)
+        pthread_join(th[t], NULL);
+    res->wall_s = now_s() - t0;
+    res->run_s = res->wall_s;
+    return isfinite(x.sink) ? 0 : -1;
+}
+
+/* Run the stage (what = 0, 1: binary UFF) or the floor (what = 2) in a child. */
+static int measure(const char *dir, const char *ext, int threads, int what, block_list *bl,
+                   result *res)
 {
     int pipefd[2];
     if (pipe(pipefd) != 0)
@@ -111,95 +286,100 @@ static int run(const char *dir, int threads, double *sec, long *maxrss_kb, size_
     pid_t pid = fork();
     if (pid == 0) {
         close(pipefd[0]);
-        char camp[512], out[512];
-        snprintf(camp, sizeof camp, "%s/campaign.json", dir);
-        snprintf(out, sizeof out, "%s/FRF.uff", dir);
-        double t0 = now_s();
-        ema_campaign *c;
-        ema_error err;
-        ema_frf_set *set;
-        ema_frf_report *rep;
-        ema_frf_run_options o;
-        ema_frf_run_options_default(&o);
-        o.n_threads = threads;
-        if (ema_campaign_read(camp, &c, &err) || ema_frf_run(c, &o, &set, &rep, &err) ||
-            ema_uff_write_frf_set(out, set, 0, &err)) {
-            fprintf(stderr, "bench_frf: %s\n", err.detail);
-            _exit(1);
-        }
-        double t = now_s() - t0;
-        double res[3] = {t, (double)rep->n_samples, (double)set->n_frf};
-        if (write(pipefd[1], res, sizeof res) != (ssize_t)sizeof res)
+        result r;
+        memset(&r, 0, sizeof r);
+        int rc = what == 2 ? floor_run(dir, ext, threads, bl, &r)
+                           : stage(dir, threads, what, NULL, &r);
+        if (rc != 0 || write(pipefd[1], &r, sizeof r) != (ssize_t)sizeof r)
             _exit(1);
         _exit(0);
     }
     close(pipefd[1]);
-    double res[3] = {0};
-    ssize_t got = read(pipefd[0], res, sizeof res);
+    ssize_t got = read(pipefd[0], res, sizeof *res);
     close(pipefd[0]);
     int status;
     struct rusage ru;
     wait4(pid, &status, 0, &ru);
-    if (got != (ssize_t)sizeof res || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    if (got != (ssize_t)sizeof *res || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
         return -1;
-    *sec = res[0];
-    *samples = (size_t)res[1];
-    *n_frf = (size_t)res[2];
-    *maxrss_kb = ru.ru_maxrss;
-    *cpu_s = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
-             (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+    res->maxrss_kb = ru.ru_maxrss;
+    res->cpu_s = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+                 (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
     return 0;
+}
+
+static int best_of(int reps, const char *dir, const char *ext, int threads, int what,
+                   block_list *bl, result *best)
+{
+    best->wall_s = 1e30;
+    for (int r = 0; r < reps; r++) {
+        result x;
+        if (measure(dir, ext, threads, what, bl, &x) != 0)
+            return -1;
+        if (x.wall_s < best->wall_s)
+            *best = x;
+    }
+    return 0;
+}
+
+static double loadavg(void)
+{
+    double l[1] = {NAN};
+    return getloadavg(l, 1) == 1 ? l[0] : NAN;
 }
 
 int main(void)
 {
-    char dir[] = "/tmp/ema-bench-frf-XXXXXX", dir2[] = "/tmp/ema-bench-frf2-XXXXXX",
-         dirw[] = "/tmp/ema-bench-frfw-XXXXXX";
-    if (!mkdtemp(dir) || !mkdtemp(dir2) || !mkdtemp(dirw))
+    char dirf[] = "/tmp/ema-bench-frf-XXXXXX", dirw[] = "/tmp/ema-bench-frfw-XXXXXX";
+    if (!mkdtemp(dirf) || !mkdtemp(dirw))
         return 1;
-    double fs = 5120, block_s = 2.0;
-    make_campaign(dir, 34, fs, 3, block_s, 1);
-    make_campaign(dir2, 68, fs, 3, block_s, 1);
-    make_campaign(dirw, 34, fs, 3, block_s, 0);
+    make_campaign(dirw, 0);
+    make_campaign(dirf, 1);
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
-    printf("FRF stage: 34 recordings x 3 hits x 4 channels, %.0f s blocks at %.0f Hz, %ld cores\n",
-           block_s, fs, ncpu);
-    for (int variant = 0; variant < 2; variant++)
-    for (int threads = 1; threads <= (ncpu > 1 ? 2 : 1); threads++) {
-        const char *d = variant ? dirw : dir;
-        double best = 1e30, best_cpu = 1e30;
-        long rss = 0;
-        size_t samples = 0, nfrf = 0;
-        for (int rep = 0; rep < 5; rep++) {
-            double t, cpu;
-            if (run(d, threads, &t, &rss, &samples, &nfrf, &cpu) != 0)
-                return 1;
-            if (t < best)
-                best = t;
-            if (cpu < best_cpu)
-                best_cpu = cpu;
+    int max_threads = ncpu > 1 ? 2 : 1;
+    printf("FRF stage: %d recordings x %d hits (every %.1f s) x %d channels at %.0f Hz, no "
+           "processing block; %ld cores, load average %.2f\n",
+           N_REC, N_HITS, HIT_PERIOD_S, N_CH, FS_HZ, ncpu, loadavg());
+    printf("stage = campaign read + ema_frf_run + UFF written; floor = libsndfile reads every "
+           "sample (sf_readf_double) + one r2c FFT per block and channel with the stage's plan "
+           "size; best of 5\n");
+    int rc = 0;
+    for (int variant = 0; variant < 2 && !rc; variant++) {
+        const char *d = variant ? dirf : dirw, *ext = variant ? "flac" : "wav";
+        block_list *bl = calloc(1, sizeof *bl);
+        result first;
+        if (!bl || stage(d, 1, 1, bl, &first) != 0) {
+            rc = 1;
+            break;
         }
-        printf("  %s, %d thread%s: %.1f ms wall (best of 5; CPU %.1f ms), %.1f M samples/s, %zu "
-               "samples, %zu FRFs, peak memory %.1f MiB\n",
-               variant ? "32-bit float WAV" : "24-bit FLAC", threads, threads > 1 ? "s" : "",
-               1e3 * best, 1e3 * best_cpu,
-               1e-6 * (double)samples / best, samples, nfrf, (double)rss / 1024.0);
+        printf("%s: %.0f samples, %zu blocks of %zu frames (line spacing %.4g Hz), %.0f FRFs x "
+               "%.0f lines\n",
+               variant ? "24-bit FLAC" : "32-bit float WAV", first.n_samples, bl->n,
+               bl->block_len, FS_HZ / (double)bl->block_len, first.n_frf, first.n_lines);
+        for (int threads = 1; threads <= max_threads; threads++) {
+            result st, sb, fl;
+            if (best_of(5, d, ext, threads, 0, bl, &st) || best_of(5, d, ext, threads, 1, bl, &sb) ||
+                best_of(5, d, ext, threads, 2, bl, &fl)) {
+                rc = 1;
+                break;
+            }
+            printf("  %d thread%s: stage %.1f ms (ema_frf_run %.1f ms, ASCII UFF %.1f ms; with "
+                   "58b %.1f ms), floor %.1f ms, ratio %.2f (58b: %.2f); CPU %.1f ms, %.1f M "
+                   "samples/s, peak memory %.1f MiB; load %.2f\n",
+                   threads, threads > 1 ? "s" : " ", 1e3 * st.wall_s, 1e3 * st.run_s,
+                   1e3 * (st.wall_s - st.run_s), 1e3 * sb.wall_s, 1e3 * fl.wall_s,
+                   st.wall_s / fl.wall_s, sb.wall_s / fl.wall_s, 1e3 * st.cpu_s,
+                   1e-6 * st.n_samples / st.wall_s, (double)st.maxrss_kb / 1024.0, loadavg());
+        }
+        free(bl);
     }
-    double t, cpu;
-    long rss;
-    size_t samples, nfrf;
-    if (run(dir2, 0, &t, &rss, &samples, &nfrf, &cpu) != 0)
-        return 1;
-    printf("  68 recordings (twice the campaign): %.1f ms, peak memory %.1f MiB (memory does not "
-           "grow with the number of recordings: they are streamed)\n",
-           1e3 * t, (double)rss / 1024.0);
-    printf("  for scale: pyFRF (Python/numpy) takes about 1.5 s for the 102 FRFs of the 34-"
-           "recording campaign; target < 75 ms\n");
+    printf("for scale: pyFRF (Python/numpy) took 0.54 s for the FRFs of the float WAV campaign "
+           "on a 2-core machine like this one (not run here)\n");
     if (getenv("EMA_BENCH_KEEP")) {
-        printf("  campaigns kept in %s, %s and %s\n", dir, dir2, dirw);
-        return 0;
+        printf("campaigns kept in %s and %s\n", dirw, dirf);
+        return rc;
     }
     char cmd[600];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s' '%s' '%s'", dir, dir2, dirw);
-    return system(cmd) == 0 ? 0 : 1;
+    snprintf(cmd, sizeof cmd, "rm -rf '%s' '%s'", dirw, dirf);
+    return system(cmd) == 0 ? rc : 1;
 }
