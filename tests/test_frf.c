@@ -8,6 +8,8 @@
 #include "ema_test.h"
 #include "ema/campaign.h"
 #include "ema/frf.h"
+#include "ema/recording.h"
+#include "ema/uff.h"
 #include "ema/window.h"
 
 /* Exact displacement and velocity of a unit-mass mode (omega_n, zeta) driven by the smooth pulse
@@ -887,6 +889,148 @@ static void double_hit_found_at_any_force_scale(void **state)
     ema_campaign_free(c);
 }
 
+/* A 34-point campaign of the independent generator (tests/gen/ringgen: the continuous ring,
+ * 45 dB SNR, 3 hits every 2.5 s, half-sines of 1.35-1.65 ms), with no processing block. The band
+ * is checked against the force spectrum computed here by direct summation around each pulse and
+ * against the 20 dB points of the shortest and longest pulse; the FRFs against the closed-form
+ * FRFs ringgen writes on the same lines. */
+static void ringgen_campaign_without_processing(void **state)
+{
+    (void)state;
+    const char *gen = getenv("EMA_RINGGEN");
+    if (!gen) {
+        print_message("# EMA_RINGGEN not set: the generator is not built\n");
+        skip();
+    }
+    char dir[600], path[800], cmd[2400];
+    snprintf(dir, sizeof dir, "%s/ring", tmpdir);
+    snprintf(cmd, sizeof cmd, "'%s' campaign -o '%s' >/dev/null", gen, dir);
+    assert_int_equal(system(cmd), 0);
+    snprintf(path, sizeof path, "%s/campaign.json", dir);
+    ema_campaign *c = NULL;
+    ema_error err;
+    assert_int_equal(ema_campaign_read(path, &c, &err), EMA_OK);
+    ema_frf_set *set = NULL;
+    ema_frf_report *rep = NULL;
+    if (ema_frf_run(c, NULL, &set, &rep, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    assert_int_equal(rep->n_recordings, 34);
+    for (int i = 0; i < 34; i++) {
+        assert_int_equal(rep->recordings[i].n_found, 3);
+        assert_int_equal(rep->recordings[i].n_accepted, 3);
+    }
+    assert_true(rep->block_from_data && is_7_smooth(rep->block_len));
+    for (size_t k = rep->block_len + 1; k <= rep->block_room; k++)
+        assert_false(is_7_smooth(k));
+    assert_close(rep->exp_tau_s, 0.0, 0, 0);
+    /* the force spectrum, by direct summation over 5 ms before to 15 ms after each peak: per
+     * recording |F|^2 summed over the hits and normalised to its 0 Hz value, then averaged over
+     * the recordings (the noise in those 20 ms is not the noise in the stage's force window: a
+     * few lines apart) */
+    double df = rep->df_hz;
+    size_t n_lines = (size_t)(1200.0 / df);
+    double *mean = calloc(n_lines, sizeof *mean), *one = calloc(n_lines, sizeof *one);
+    assert_non_null(mean);
+    assert_non_null(one);
+    for (size_t i = 0; i < c->n_recordings; i++) {
+        ema_recording *r = NULL;
+        assert_int_equal(ema_recording_read(c->recordings[i].file, 0, &r, NULL), EMA_OK);
+        const double *f = r->data;
+        size_t n = r->n_frames, pre = (size_t)(0.005 * r->fs_hz), post = (size_t)(0.015 * r->fs_hz);
+        double fmax_n = 0;
+        for (size_t k = 0; k < n; k++)
+            fmax_n = fmax(fmax_n, fabs(f[k]));
+        memset(one, 0, n_lines * sizeof *one);
+        int hits = 0;
+        for (size_t k = 1; k + post < n; k++) {
+            if (!(fabs(f[k]) >= 0.1 * fmax_n && fabs(f[k - 1]) < 0.1 * fmax_n) || k < pre)
+                continue;
+            size_t pk = k;
+            for (size_t q = k; q < k + post / 4; q++)
+                if (fabs(f[q]) > fabs(f[pk]))
+                    pk = q;
+            size_t a = pk - pre, b = pk + post;
+            double off = 0;
+            for (size_t q = a; q < a + pre / 2; q++)
+                off += f[q];
+            off /= (double)(pre / 2);
+            for (size_t line = 0; line < n_lines; line++) {
+                double complex s = 0, rot = cexp(-2.0 * I * M_PI * (double)line * df / r->fs_hz),
+                               ph = 1.0;
+                for (size_t q = a; q < b; q++, ph *= rot)
+                    s += (f[q] - off) * ph;
+                one[line] += creal(s * conj(s));
+            }
+            hits++;
+            k = b;
+        }
+        assert_int_equal(hits, 3);
+        for (size_t line = 0; line < n_lines; line++)
+            mean[line] += one[line] / one[0] / (double)c->n_recordings;
+        ema_recording_free(r);
+    }
+    size_t cross = 0;
+    for (size_t line = 1; line < n_lines && !cross; line++)
+        if (mean[line] < 0.01)
+            cross = line;
+    free(mean);
+    free(one);
+    double f_lo = halfsine_drop_hz(1.65e-3, 20.0), f_hi = halfsine_drop_hz(1.35e-3, 20.0);
+    print_message("# block %zu frames, band 0-%.3f Hz from the data; the directly summed force "
+                  "spectrum is 20 dB down at %.3f Hz; half-sines of 1.65 and 1.35 ms at %.1f and "
+                  "%.1f Hz\n", rep->block_len, rep->band_hi_hz, (double)cross * df, f_lo, f_hi);
+    assert_true(cross > 0);
+    assert_close(rep->band_hi_hz, (double)(cross - 1) * df, 0, 2.5 * df);
+    assert_true(rep->band_hi_hz > f_lo && rep->band_hi_hz < f_hi);
+    /* the closed-form FRFs on the same lines (from line 1: ringgen starts above 0 Hz) */
+    char ref_dir[700];
+    snprintf(ref_dir, sizeof ref_dir, "%s/ring-frf", tmpdir);
+    snprintf(cmd, sizeof cmd,
+             "'%s' frf -o '%s' --snr-db inf --df %.17g --f-lo %.17g --f-hi %.17g >/dev/null", gen,
+             ref_dir, df, df, rep->band_hi_hz + 0.5 * df);
+    assert_int_equal(system(cmd), 0);
+    snprintf(path, sizeof path, "%s/frf.uff", ref_dir);
+    ema_frf_set *ref = NULL;
+    if (ema_uff_read_frf_set(path, &ref, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    assert_int_equal(ref->n_freq, set->n_freq - 1);
+    double worst = 0, sum = 0;
+    int compared = 0, worst_i = -1;
+    for (size_t i = 0; i < ref->n_frf; i++) {
+        size_t j;
+        for (j = 0; j < set->n_frf; j++)
+            if (set->resp_node[j] == ref->resp_node[i] && set->ref_node[j] == ref->ref_node[i])
+                break;
+        assert_true(j < set->n_frf);
+        double num = 0, den = 0, nz = 0;
+        for (size_t k = 0; k < ref->n_freq; k++) {
+            double f = (double)(k + 1) * df;
+            double complex h = ref->h[k + i * ref->n_freq], g = set->h[k + 1 + j * set->n_freq];
+            nz += cabs(h);
+            if (f < 20.0)
+                continue;
+            num += creal((g - h) * conj(g - h));
+            den += creal(h * conj(h));
+        }
+        if (nz == 0)
+            continue; /* the fixed rim */
+        double e = sqrt(num / den);
+        sum += e;
+        if (e > worst)
+            worst = e, worst_i = (int)i;
+        compared++;
+    }
+    print_message("# %d FRFs against the closed form, 20 Hz to the band's end: relative L2 mean "
+                  "%.4f, worst %.4f (response %d, excitation %d)\n", compared, sum / compared,
+                  worst, ref->resp_node[worst_i], ref->ref_node[worst_i]);
+    assert_int_equal(compared, 68);
+    assert_true(worst < 0.03);
+    ema_frf_set_free(ref);
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
 static int setup_campaigns(void **state)
 {
     (void)state;
@@ -909,6 +1053,7 @@ int main(void)
         cmocka_unit_test(undecayed_responses_get_an_exponential_window),
         cmocka_unit_test(pulse_check_only_against_a_given_band),
         cmocka_unit_test(double_hit_found_at_any_force_scale),
+        cmocka_unit_test(ringgen_campaign_without_processing),
     };
     return cmocka_run_group_tests(tests, setup_campaigns, NULL);
 }
