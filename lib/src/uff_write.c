@@ -15,12 +15,33 @@
 #include "internal.h"
 
 /* Copy at most width bytes of s, control bytes as blanks; "NONE" when empty. */
-/* One fixed-width E-format number (ema_format_e: printf's "%W.PE" without its cost). */
-static void put_e(FILE *fp, double v, int width, int prec)
+/* The ASCII values of a dataset go through a buffer: one fwrite per 16 KiB, not per number. */
+typedef struct {
+    FILE *fp;
+    size_t n;
+    char b[16384];
+} text_out;
+
+static void text_flush(text_out *t)
 {
-    char b[64];
-    int n = ema_format_e(b, sizeof b, v, width, prec);
-    fwrite(b, 1, (size_t)n, fp);
+    if (t->n)
+        fwrite(t->b, 1, t->n, t->fp);
+    t->n = 0;
+}
+
+/* One fixed-width E-format number (ema_format_e: printf's "%W.PE" without its cost). */
+static void put_e(text_out *t, double v, int width, int prec)
+{
+    if (t->n + 64 > sizeof t->b)
+        text_flush(t);
+    t->n += (size_t)ema_format_e(t->b + t->n, 64, v, width, prec);
+}
+
+static void put_nl(text_out *t)
+{
+    if (t->n + 1 > sizeof t->b)
+        text_flush(t);
+    t->b[t->n++] = '\n';
 }
 
 static void clean(char *dst, size_t width, const char *s)
@@ -111,6 +132,46 @@ static void put_le(FILE *fp, const double *v, size_t n, int single)
         fwrite(buf, 1, k, fp);
 }
 
+/* Record 12 in ASCII, in the layouts of docs/uff.md. */
+static void put_values(text_out *t, const ema_uff_58 *r, size_t per, size_t total, int cplx,
+                       int single)
+{
+    if (single) {
+        size_t col = 0;
+        for (size_t i = 0; i < r->n; i++)
+            for (size_t j = 0; j < per; j++) {
+                double v = r->even ? r->y[i * per + j]
+                           : j == 0 ? r->x[i] : r->y[i * (per - 1) + j - 1];
+                put_e(t, v, 13, 5);
+                if (++col == 6)
+                    put_nl(t), col = 0;
+            }
+        if (col)
+            put_nl(t);
+    } else if (r->even) {
+        for (size_t i = 0; i < total; i++) {
+            put_e(t, r->y[i], 20, 12);
+            if (i % 4 == 3 || i + 1 == total)
+                put_nl(t);
+        }
+    } else if (!cplx) {
+        for (size_t i = 0; i < r->n; i++) {
+            put_e(t, r->x[i], 13, 5);
+            put_e(t, r->y[i], 20, 12);
+            if (i % 2 == 1 || i + 1 == r->n)
+                put_nl(t);
+        }
+    } else {
+        for (size_t i = 0; i < r->n; i++)
+        {
+            put_e(t, r->x[i], 13, 5);
+            put_e(t, r->y[2 * i], 20, 12);
+            put_e(t, r->y[2 * i + 1], 20, 12);
+            put_nl(t);
+        }
+    }
+}
+
 /* One dataset 58 / 58b (already checked). */
 static void put_58(FILE *fp, const ema_uff_58 *r)
 {
@@ -150,39 +211,12 @@ static void put_58(FILE *fp, const ema_uff_58 *r)
                 put_le(fp, v, per, single);
             }
         }
-    } else if (single) {
-        size_t col = 0;
-        for (size_t i = 0; i < r->n; i++)
-            for (size_t j = 0; j < per; j++) {
-                double v = r->even ? r->y[i * per + j]
-                           : j == 0 ? r->x[i] : r->y[i * (per - 1) + j - 1];
-                put_e(fp, v, 13, 5);
-                if (++col == 6)
-                    fputc('\n', fp), col = 0;
-            }
-        if (col)
-            fputc('\n', fp);
-    } else if (r->even) {
-        for (size_t i = 0; i < total; i++) {
-            put_e(fp, r->y[i], 20, 12);
-            if (i % 4 == 3 || i + 1 == total)
-                fputc('\n', fp);
-        }
-    } else if (!cplx) {
-        for (size_t i = 0; i < r->n; i++) {
-            put_e(fp, r->x[i], 13, 5);
-            put_e(fp, r->y[i], 20, 12);
-            if (i % 2 == 1 || i + 1 == r->n)
-                fputc('\n', fp);
-        }
     } else {
-        for (size_t i = 0; i < r->n; i++)
-        {
-            put_e(fp, r->x[i], 13, 5);
-            put_e(fp, r->y[2 * i], 20, 12);
-            put_e(fp, r->y[2 * i + 1], 20, 12);
-            fputc('\n', fp);
-        }
+        text_out t;
+        t.fp = fp;
+        t.n = 0;
+        put_values(&t, r, per, total, cplx, single);
+        text_flush(&t);
     }
     fprintf(fp, "%6d\n", -1);
 }

@@ -2,6 +2,7 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -148,88 +149,143 @@ const char *ema_direction_name(int code)
     }
 }
 
-/* Write the decimal digits of x (< 10^ndig) as exactly ndig characters, zero-padded. */
+static const char digit_pairs[201] = "0001020304050607080910111213141516171819202122232425262728"
+                                     "2930313233343536373839404142434445464748495051525354555657"
+                                     "5859606162636465666768697071727374757677787980818283848586"
+                                     "87888990919293949596979899";
+
+/* Exactly 8 digits of x < 10^8: four pairs, divisions by constants (multiplications). */
+static void put_8(char *dst, unsigned x)
+{
+    unsigned hi = x / 10000, lo = x % 10000;
+    memcpy(dst, digit_pairs + 2 * (hi / 100), 2);
+    memcpy(dst + 2, digit_pairs + 2 * (hi % 100), 2);
+    memcpy(dst + 4, digit_pairs + 2 * (lo / 100), 2);
+    memcpy(dst + 6, digit_pairs + 2 * (lo % 100), 2);
+}
+
+/* Write the decimal digits of x (< 10^ndig, ndig <= 16) as exactly ndig characters,
+ * zero-padded. */
 static void put_digits(char *dst, unsigned long long x, int ndig)
 {
-    /* two halves in 32-bit arithmetic: divisions by constants become multiplications */
     if (ndig > 8) {
-        unsigned lo = (unsigned)(x % 100000000ULL);
-        unsigned long long hi = x / 100000000ULL;
-        put_digits(dst, hi, ndig - 8);
-        dst += ndig - 8;
-        for (int i = 7; i >= 0; i--) {
-            dst[i] = (char)('0' + lo % 10);
-            lo /= 10;
-        }
-        return;
+        put_8(dst + ndig - 8, (unsigned)(x % 100000000ULL));
+        x /= 100000000ULL;
+        ndig -= 8;
     }
     unsigned v = (unsigned)x;
-    for (int i = ndig - 1; i >= 0; i--) {
-        dst[i] = (char)('0' + v % 10);
-        v /= 10;
+    if (ndig == 8) {
+        put_8(dst, v);
+        return;
     }
+    for (int i = ndig; i >= 2;) {
+        unsigned d = v % 100;
+        v /= 100;
+        i -= 2;
+        memcpy(dst + i, digit_pairs + 2 * d, 2);
+        if (i == 1)
+            dst[0] = (char)('0' + v);
+    }
+    if (ndig == 1)
+        dst[0] = (char)('0' + v);
 }
 
 int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
 {
-    static const double p10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,
-                                 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18};
+    static const double p10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,
+                                 1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17,
+                                 1e18, 1e19, 1e20, 1e21, 1e22};
+    static const unsigned long long i10[] = {1ULL,
+                                             10ULL,
+                                             100ULL,
+                                             1000ULL,
+                                             10000ULL,
+                                             100000ULL,
+                                             1000000ULL,
+                                             10000000ULL,
+                                             100000000ULL,
+                                             1000000000ULL,
+                                             10000000000ULL,
+                                             100000000000ULL,
+                                             1000000000000ULL,
+                                             10000000000000ULL,
+                                             100000000000000ULL,
+                                             1000000000000000ULL,
+                                             10000000000000000ULL};
     double a = fabs(v);
     if (!isfinite(v) || prec < 0 || prec > 14 || (a != 0 && (a < 1e-280 || a > 1e280)))
         return snprintf(buf, cap, "%*.*E", width, prec, v);
     unsigned long long digits = 0;
     int e = 0;
     if (a != 0) {
-        /* decimal exponent from the binary one (exact to within one), then corrected */
-        int b2;
-        frexp(a, &b2);
-        e = (int)floor((double)(b2 - 1) * 0.30102999566398120);
+        /* decimal exponent from the binary one (within one), then corrected: a = m 2^b2 with m
+         * in [0.5, 1) (a is normal here); floor((b2 - 1) log10 2) in integers, 1233 / 4096 for
+         * log10 2, offset so that the shift floors a non-negative number */
+        uint64_t u;
+        memcpy(&u, &a, sizeof u);
+        int b2 = (int)((u >> 52) & 0x7ff) - 1022;
+        e = (((b2 - 1 + 4096) * 1233) >> 12) - 1233;
         for (int tries = 0; tries < 4; tries++) {
             int k = prec - e; /* digits = round(a * 10^k) */
             double s = a;
             if (k >= 0) {
-                while (k > 18)
-                    s *= 1e18, k -= 18;
+                while (k > 22)
+                    s *= 1e22, k -= 22;
                 s *= p10[k];
             } else {
                 int q = -k;
-                while (q > 18)
-                    s /= 1e18, q -= 18;
+                while (q > 22)
+                    s /= 1e22, q -= 22;
                 s /= p10[q];
             }
-            digits = (unsigned long long)llround(s);
-            if (digits >= (unsigned long long)p10[prec + 1])
+            digits = (unsigned long long)(s + 0.5); /* s < 10^15: s + 0.5 is exact enough */
+            if (digits >= i10[prec + 1])
                 e++;
-            else if (digits < (unsigned long long)p10[prec])
+            else if (digits < i10[prec])
                 e--;
             else
                 break;
         }
     }
-    char tmp[48];
-    int n = 0;
-    if (v < 0 || (v == 0 && signbit(v)))
-        tmp[n++] = '-';
-    char dig[24];
-    put_digits(dig, digits, prec + 1);
-    tmp[n++] = dig[0];
-    if (prec > 0) {
-        tmp[n++] = '.';
-        memcpy(tmp + n, dig + 1, (size_t)prec);
-        n += prec;
-    }
-    tmp[n++] = 'E';
-    tmp[n++] = e < 0 ? '-' : '+';
-    int ae = e < 0 ? -e : e;
-    if (ae >= 100)
-        tmp[n++] = (char)('0' + ae / 100);
-    tmp[n++] = (char)('0' + (ae / 10) % 10);
-    tmp[n++] = (char)('0' + ae % 10);
+    /* sign, d.ddd, E, sign, two or three exponent digits */
+    int neg = v < 0 || (v == 0 && signbit(v)), ae = e < 0 ? -e : e;
+    int n = neg + 1 + (prec > 0 ? prec + 1 : 0) + 2 + (ae >= 100 ? 3 : 2);
     int pad = width > n ? width - n : 0;
     if ((size_t)(pad + n) + 1 > cap)
         return snprintf(buf, cap, "%*.*E", width, prec, v);
-    memset(buf, ' ', (size_t)pad);
-    memcpy(buf + pad, tmp, (size_t)n);
-    buf[pad + n] = '\0';
+    char *o = buf;
+    int sp = pad;
+    for (; sp >= 2; sp -= 2, o += 2)
+        memcpy(o, "  ", 2);
+    if (sp)
+        *o++ = ' ';
+    if (neg)
+        *o++ = '-';
+    if (prec == 12) {
+        /* the UFF double layout (E20.12): 13 digits = 5 + 8, divisions by constants only */
+        unsigned lo = (unsigned)(digits % 100000000ULL), hi = (unsigned)(digits / 100000000ULL);
+        unsigned d4 = hi % 10000;
+        o[0] = (char)('0' + hi / 10000);
+        o[1] = '.';
+        memcpy(o + 2, digit_pairs + 2 * (d4 / 100), 2);
+        memcpy(o + 4, digit_pairs + 2 * (d4 % 100), 2);
+        put_8(o + 6, lo);
+        o += 14;
+    } else {
+        /* the first digit, then the others written in place after the point */
+        *o++ = (char)('0' + (int)(digits / i10[prec]));
+        if (prec > 0) {
+            *o++ = '.';
+            put_digits(o, digits % i10[prec], prec);
+            o += prec;
+        }
+    }
+    *o++ = 'E';
+    *o++ = e < 0 ? '-' : '+';
+    if (ae >= 100)
+        *o++ = (char)('0' + ae / 100);
+    *o++ = (char)('0' + (ae / 10) % 10);
+    *o++ = (char)('0' + ae % 10);
+    *o = '\0';
     return pad + n;
 }
