@@ -592,28 +592,35 @@ static void write_recording(const char *path, const rec_plan *rp, const modal_mo
     free(inter);
 }
 
-/* A campaign of n_rec recordings of node 1 with the processing block `processing` ("" = none). */
-static ema_campaign *campaign_of(const char *name, int n_rec, const rec_plan *rp,
-                                 const modal_model *m, const double *phi2,
-                                 const char *processing)
+/* A campaign of n_rec recordings with the processing block `processing` ("" = none); recording
+ * i hits node 1, or node i + 1 with its own pulse length pulse_s[i] when pulse_s is not NULL. */
+static ema_campaign *campaign_nodes(const char *name, int n_rec, const rec_plan *rp0,
+                                    const double *pulse_s, const modal_model *m,
+                                    const double *phi2, const char *processing)
 {
     char path[600];
     snprintf(path, sizeof path, "%s/%s.json", tmpdir, name);
     FILE *fp = fopen(path, "w");
     assert_non_null(fp);
     fprintf(fp, "{\"format\": \"ema-campaign-1\", \"frf_type\": \"accelerance\",\n"
-                " \"points\": [{\"node\": 1, \"label\": \"P\"}],\n"
+                " \"points\": [{\"node\": 1, \"label\": \"P\"}");
+    for (int i = 1; pulse_s && i < n_rec; i++)
+        fprintf(fp, ", {\"node\": %d}", i + 1);
+    fprintf(fp, "],\n"
                 " \"channels\": [{\"channel\": 1, \"quantity\": \"force\", \"unit\": \"N\", "
                 "\"scale\": %.17g},\n"
                 "  {\"channel\": 2, \"quantity\": \"acceleration\", \"unit\": \"m/s^2\", "
                 "\"node\": 1, \"scale\": 1}],\n \"recordings\": [",
-            rp->force_scale);
+            rp0->force_scale);
     for (int i = 0; i < n_rec; i++) {
         char rec[700];
         snprintf(rec, sizeof rec, "%s/%s-%d.wav", tmpdir, name, i + 1);
-        write_recording(rec, rp, m, phi2);
-        fprintf(fp, "%s{\"file\": \"%s-%d.wav\", \"excitation_node\": 1}", i ? ", " : "", name,
-                i + 1);
+        rec_plan rp = *rp0;
+        if (pulse_s)
+            rp.pulse_s = pulse_s[i];
+        write_recording(rec, &rp, m, phi2);
+        fprintf(fp, "%s{\"file\": \"%s-%d.wav\", \"excitation_node\": %d}", i ? ", " : "", name,
+                i + 1, pulse_s ? i + 1 : 1);
     }
     fprintf(fp, "]%s%s}\n", processing[0] ? ", \"processing\": " : "", processing);
     fclose(fp);
@@ -622,6 +629,13 @@ static ema_campaign *campaign_of(const char *name, int n_rec, const rec_plan *rp
     if (ema_campaign_read(path, &c, &err) != EMA_OK)
         fail_msg("%s", err.detail);
     return c;
+}
+
+static ema_campaign *campaign_of(const char *name, int n_rec, const rec_plan *rp,
+                                 const modal_model *m, const double *phi2,
+                                 const char *processing)
+{
+    return campaign_nodes(name, n_rec, rp, NULL, m, phi2, processing);
 }
 
 static int is_7_smooth(size_t n)
@@ -889,6 +903,85 @@ static void double_hit_found_at_any_force_scale(void **state)
     ema_campaign_free(c);
 }
 
+/* Pulses of different lengths at different points, the first recording's much the longest: the
+ * band ends where the mean over the points of |F(f)|^2 / F(0)^2 of the half-sines falls 20 dB
+ * (closed form), also when it lies far above the first recording's own 20 dB point. */
+static void band_from_pulses_of_several_lengths(void **state)
+{
+    (void)state;
+    double phi2[2];
+    modal_model m = two_modes(0.02, 0.03, phi2);
+    rec_plan rp = {5120, 0.006, 3.0, 1, 0.3, 0, 1.0, 0, 0};
+    const double T[4] = {0.012, 0.0031, 0.0027, 0.0035};
+    ema_campaign *c = campaign_nodes("pulses", 4, &rp, T, &m, phi2, "");
+    ema_frf_set *set = NULL;
+    ema_frf_report *rep = NULL;
+    ema_error err;
+    if (ema_frf_run(c, NULL, &set, &rep, &err) != EMA_OK)
+        fail_msg("%s", err.detail);
+    /* the mean of the normalised spectra of the sampled half-sines (summed directly at the
+     * sample instants of the recordings; the continuous ones differ by their aliases, ~1e-3 of
+     * F(0) for a 2.7 ms pulse at 5120 Hz), its first line 20 dB down */
+    double f = 0, lim = 0.01, df = rep->df_hz;
+    for (size_t k = 1;; k++) {
+        double mean = 0;
+        for (int i = 0; i < 4; i++) {
+            double complex s0 = 0, sk = 0;
+            for (long q = 0; q < 5120; q++) {
+                double t = (double)q / 5120.0 - 0.3;
+                if (t < 0 || t > T[i])
+                    continue;
+                double v = sin(M_PI * t / T[i]);
+                s0 += v;
+                sk += v * cexp(-2.0 * I * M_PI * (double)k * df * (double)q / 5120.0);
+            }
+            mean += creal(sk * conj(sk)) / creal(s0 * conj(s0)) / 4;
+        }
+        if (mean < lim) {
+            f = (double)(k - 1) * df;
+            break;
+        }
+    }
+    double f_own = halfsine_drop_hz(T[0], 20.0);
+    print_message("# band 0-%.3f Hz; the mean of the four half-sine spectra is last within 20 dB "
+                  "at %.3f Hz (the first recording's alone to %.2f Hz)\n", rep->band_hi_hz, f,
+                  f_own);
+    assert_true(f > 2.0 * f_own);
+    assert_close(rep->band_hi_hz, f, 1e-9, 0);
+    assert_close(ema_frf_set_freq(set, set->n_freq - 1), rep->band_hi_hz, 1e-12, 0);
+    assert_int_equal(set->n_frf, 4);
+    /* each FRF against the closed form from 20 Hz up to where its own pulse is 20 dB down, within
+     * 0.5 % plus a bound of the aliases of the unfiltered pulse: sum over n = +-1, +-2 of
+     * |H(f + n fs)| E(f + n fs) / |F(f)|, E(f) = 1 / |1 - (2 f T)^2| the envelope of |F| / F(0)
+     * (about 1e-3 for a 3 ms pulse at 5120 Hz) */
+    for (int i = 0; i < 4; i++) {
+        double top = fmin(halfsine_drop_hz(T[i], 20.0), rep->band_hi_hz), worst = 0, fw = 0;
+        for (size_t k = 0; k < set->n_freq; k++) {
+            double fk = ema_frf_set_freq(set, k);
+            if (fk < 20.0 || fk > top)
+                continue;
+            double complex want = accelerance_s(&m, phi2, I * 2.0 * M_PI * fk);
+            double alias = 0;
+            for (int n = -2; n <= 2; n++) {
+                double fa = fabs(fk + n * 5120.0), u = 2.0 * fa * T[i];
+                if (n != 0)
+                    alias += cabs(accelerance_s(&m, phi2, I * 2.0 * M_PI * fa)) /
+                             fabs(1.0 - u * u) / halfsine_level(fk, T[i]);
+            }
+            double e = cabs(set->h[k + (size_t)i * set->n_freq] - want) /
+                       (0.005 * cabs(want) + alias);
+            if (e > worst)
+                worst = e, fw = fk;
+        }
+        print_message("# FRF %d (pulse %.2f ms): worst error %.2f of the bound at %.1f Hz, 20 Hz to "
+                      "%.1f Hz\n", i + 1, 1e3 * T[i], worst, fw, top);
+        assert_true(worst < 1.0);
+    }
+    ema_frf_set_free(set);
+    ema_frf_report_free(rep);
+    ema_campaign_free(c);
+}
+
 /* A 34-point campaign of the independent generator (tests/gen/ringgen: the continuous ring,
  * 45 dB SNR, 3 hits every 2.5 s, half-sines of 1.35-1.65 ms), with no processing block. The band
  * is checked against the force spectrum computed here by direct summation around each pulse and
@@ -1053,6 +1146,7 @@ int main(void)
         cmocka_unit_test(undecayed_responses_get_an_exponential_window),
         cmocka_unit_test(pulse_check_only_against_a_given_band),
         cmocka_unit_test(double_hit_found_at_any_force_scale),
+        cmocka_unit_test(band_from_pulses_of_several_lengths),
         cmocka_unit_test(ringgen_campaign_without_processing),
     };
     return cmocka_run_group_tests(tests, setup_campaigns, NULL);

@@ -289,26 +289,12 @@ void ema_frf_from_sums(ema_estimator which, const double *gff, const double comp
     for (size_t j = 0; j < n_resp; j++)
         for (size_t q = 0; q < n_lines; q++) {
             size_t k = first + q;
-            double g_ff = gff[k], g_xx = gxx[j * ld_sums + k];
-            double complex g_xf = gxf[j * ld_sums + k];
-            double a2 = creal(g_xf) * creal(g_xf) + cimag(g_xf) * cimag(g_xf);
-            double complex v = 0;
-            if (g_ff > 0 && a2 > 0) {
-                switch (which) {
-                case EMA_H1: v = g_xf / g_ff; break;
-                case EMA_H2: v = g_xx / conj(g_xf); break;
-                case EMA_HV: {
-                    double d = g_xx - g_ff;
-                    v = (d + sqrt(d * d + 4.0 * a2)) / (2.0 * conj(g_xf));
-                    break;
-                }
-                }
-            }
+            double complex v;
+            double c;
+            ema_frf_value(which, gff[k], gxf[j * ld_sums + k], gxx[j * ld_sums + k], &v, &c);
             h[q + j * ld] = v;
-            if (coh) {
-                double c = g_ff > 0 && g_xx > 0 ? a2 / (g_ff * g_xx) : 0.0;
-                coh[q + j * ld] = c > 1.0 ? 1.0 : c;
-            }
+            if (coh)
+                coh[q + j * ld] = c;
         }
 }
 

@@ -5,6 +5,7 @@
 #define EMA_FRF_PRIVATE_H
 
 #include <complex.h>
+#include <math.h>
 #include <stddef.h>
 #include "ema/campaign.h"
 #include "ema/hits.h"
@@ -27,6 +28,11 @@ ema_status ema_recbuf_read(ema_recbuf *b, const char *path, size_t max_frames, e
 
 void ema_recbuf_free(ema_recbuf *b);
 
+/* Ask the kernel to map the pages of a large fresh block (bytes from p) in one call instead of
+ * one fault per page when loops first touch them: many times cheaper per page in a virtual
+ * machine. No effect on the contents; nothing happens where the call is not available. */
+void ema_prefault(void *p, size_t bytes);
+
 /* ema_hits_find on channel samples x[k * stride], k < n, times scale (to newtons). */
 ema_status ema_hits_find_strided(const double *x, size_t stride, double scale, size_t n,
                                  double fs_hz, const ema_processing *p, ema_hit *hits, size_t cap,
@@ -45,6 +51,29 @@ void ema_hit_check_span(ema_hit *hit, size_t span, const double *const *chans, s
 void ema_frf_from_sums(ema_estimator which, const double *gff, const double complex *gxf,
                        const double *gxx, size_t ld_sums, size_t first, size_t n_lines,
                        size_t n_resp, double complex *h, double *coh, size_t ld);
+
+/* One line of an FRF and its coherence from the sums gff = sum |F|^2, gxf = sum X conj(F),
+ * gxx = sum |X|^2 (0 and 0 without force or cross spectrum). */
+static inline void ema_frf_value(ema_estimator which, double gff, double complex gxf, double gxx,
+                                 double complex *h, double *coh)
+{
+    double a2 = creal(gxf) * creal(gxf) + cimag(gxf) * cimag(gxf);
+    double complex v = 0;
+    if (gff > 0 && a2 > 0) {
+        switch (which) {
+        case EMA_H1: v = gxf / gff; break;
+        case EMA_H2: v = gxx / conj(gxf); break;
+        case EMA_HV: {
+            double d = gxx - gff;
+            v = (d + sqrt(d * d + 4.0 * a2)) / (2.0 * conj(gxf));
+            break;
+        }
+        }
+    }
+    *h = v;
+    double c = gff > 0 && gxx > 0 ? a2 / (gff * gxx) : 0.0;
+    *coh = c > 1.0 ? 1.0 : c;
+}
 
 /* Largest n <= max whose only prime factors are 2, 3, 5 and 7 (FFT lengths FFTW does fast);
  * 0 if max is 0. */

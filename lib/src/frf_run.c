@@ -19,13 +19,13 @@
 
 #define MAX_HITS 64
 
-/* Running sums of one excitation node (or one recording): nl lines, nr responses. */
+/* What is summed per excitation node besides its cross and response spectra (which are summed
+ * in the output set itself, see run_ctx.acc): the force spectrum and the hit count. */
 typedef struct {
-    double *gff;
-    double complex *gxf;
-    double *gxx;
-    size_t count;
-} sums;
+    double *gff;                 /* nl: sum of |F|^2 over the node's accepted hits */
+    size_t count;                /* accepted hits */
+    pthread_mutex_t lock;
+} node_sums;
 
 typedef struct {
     const ema_campaign *c;
@@ -46,16 +46,24 @@ typedef struct {
     double tau;                  /* exponential window, s (0: none) */
     int block_auto;
     size_t nl;                   /* lines 0 .. nl - 1 kept while running */
+    size_t nl_all;               /* the lines a band from the data may reach (to fs/2.56) */
+    ema_hit hits0[MAX_HITS];     /* the first recording's hits, checked */
+    size_t nh0;
     double *wf;                  /* L: force window times exponential window */
     double *we;                  /* L: exponential window, NULL when none */
     double complex **dfac;       /* per response: nl factors (i omega)^p, NULL when p = 0 */
+    fftw_plan plan;              /* r2c of L points, shared by the workers (executing a plan on
+                                    new arrays is thread-safe in FFTW) */
     int check_pulse;             /* the band was given: check each hit's force spectrum in it */
     size_t check_k0, check_k1;   /* lines of the pulse check */
     /* excitation nodes */
     size_t n_groups;
     int *group_node;
     size_t *rec_group;
-    sums *group;
+    node_sums *node;             /* per excitation node */
+    ema_frf_set *acc;            /* nl lines x (node, response): h sums X conj(F), coherence sums
+                                    |X|^2; turned into the FRFs and coherence of the band at the
+                                    end, in place */
     ema_frf_report *report;
     pthread_mutex_t lock;
     atomic_size_t next;
@@ -68,52 +76,14 @@ typedef struct {
     size_t nodata_rec, n_nodata;
 } run_ctx;
 
-/* What a worker holds: the recording being processed, one block per channel, the plan. */
+/* What a worker holds: the recording being processed, one block per channel. */
 typedef struct {
     ema_recbuf rb;
     double **tb;                 /* 1 + nr blocks of L (force first), FFTW-aligned */
     fftw_complex *spec;          /* n_half */
-    fftw_plan plan;
-    double complex *F;           /* nl: force spectrum of the current hit */
-    sums local;                  /* sums of the current recording */
+    fftw_complex *F;             /* n_half: force spectrum of the current hit */
     size_t *filled;              /* per block: frames from the start that may be non-zero */
 } worker_ws;
-
-static int sums_alloc(sums *s, size_t nl, size_t nr)
-{
-    s->gff = ema_calloc(nl, sizeof *s->gff);
-    s->gxf = ema_calloc(nl * nr, sizeof *s->gxf);
-    s->gxx = ema_calloc(nl * nr, sizeof *s->gxx);
-    s->count = 0;
-    return s->gff && s->gxf && s->gxx ? 0 : -1;
-}
-
-static void sums_free(sums *s)
-{
-    free(s->gff);
-    free(s->gxf);
-    free(s->gxx);
-    memset(s, 0, sizeof *s);
-}
-
-static void sums_reset(sums *s, size_t nl, size_t nr)
-{
-    memset(s->gff, 0, nl * sizeof *s->gff);
-    memset(s->gxf, 0, nl * nr * sizeof *s->gxf);
-    memset(s->gxx, 0, nl * nr * sizeof *s->gxx);
-    s->count = 0;
-}
-
-static void sums_add(sums *dst, const sums *src, size_t nl, size_t nr)
-{
-    for (size_t k = 0; k < nl; k++)
-        dst->gff[k] += src->gff[k];
-    for (size_t k = 0; k < nl * nr; k++) {
-        dst->gxf[k] += src->gxf[k];
-        dst->gxx[k] += src->gxx[k];
-    }
-    dst->count += src->count;
-}
 
 void ema_frf_report_free(ema_frf_report *r)
 {
@@ -177,33 +147,26 @@ static ema_status load_recording(run_ctx *x, size_t i, ema_recbuf *b, ema_error 
 
 static void worker_free(worker_ws *w, size_t nr)
 {
-    if (w->plan) {
-        ema_fftw_lock();
-        fftw_destroy_plan(w->plan);
-        ema_fftw_unlock();
-    }
     if (w->tb)
         for (size_t j = 0; j <= nr; j++)
             fftw_free(w->tb[j]);
     free(w->tb);
     fftw_free(w->spec);
-    free(w->F);
+    fftw_free(w->F);
     free(w->filled);
-    sums_free(&w->local);
     ema_recbuf_free(&w->rb);
     memset(w, 0, sizeof *w);
 }
 
-/* Blocks, plan and sums for the settled configuration (the recording buffer may already hold
- * data). */
-static ema_status worker_init(run_ctx *x, worker_ws *w, ema_error *err)
+/* Blocks and spectra for the settled block length (the recording buffer may already hold data). */
+static ema_status worker_blocks(run_ctx *x, worker_ws *w, ema_error *err)
 {
     size_t nr = x->nr, L = x->L;
     w->tb = ema_calloc(nr + 1, sizeof *w->tb);
     w->filled = ema_calloc(nr + 1, sizeof *w->filled);
     w->spec = fftw_alloc_complex(x->n_half);
-    w->F = ema_calloc(x->nl, sizeof *w->F);
-    int ok = w->tb && w->filled && w->spec && w->F && sums_alloc(&w->local, x->nl, nr) == 0;
+    w->F = fftw_alloc_complex(x->n_half);
+    int ok = w->tb && w->filled && w->spec && w->F;
     for (size_t j = 0; ok && j <= nr; j++) {
         w->tb[j] = fftw_alloc_real(L);
         if (!w->tb[j])
@@ -213,11 +176,6 @@ static ema_status worker_init(run_ctx *x, worker_ws *w, ema_error *err)
     }
     if (!ok)
         return ema_fail(err, EMA_ENOMEM, "out of memory");
-    ema_fftw_lock();
-    w->plan = fftw_plan_dft_r2c_1d((int)L, w->tb[0], w->spec, FFTW_ESTIMATE);
-    ema_fftw_unlock();
-    if (!w->plan)
-        return ema_fail(err, EMA_EINTERNAL, "FFTW could not make a plan of %zu points", L);
     return EMA_OK;
 }
 
@@ -252,70 +210,141 @@ static size_t tail_frames(size_t L)
 /* Where the recorded part of a block ends early (the rest is zeros). */
 typedef enum { CUT_NONE = 0, CUT_END, CUT_NEXT } cut_kind;
 
-/* One hit: blocks made (offsets removed, scaled, windowed), checked, transformed and added to
- * w->local if accepted. span: recorded frames from hit->block_start (the block's frames after
- * lz + span are zeros); cut: why the span is shorter than the block, with the time of the end of
- * the recording or of the next trigger (cut_s) for the message. */
-static void push_hit(const run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, size_t span,
-                     cut_kind cut, double cut_s, const double *rest, const double *noise)
+/* Largest raw magnitude of a channel over a block and how many samples have exactly it. */
+typedef struct {
+    double xmax;
+    size_t ties;
+} extreme;
+
+/* The overload check of one channel (as ema_hit_check_span): full scale, or three or more samples
+ * at exactly the largest magnitude above 256 LSB. The frame is looked up only for the message. */
+static int overload(ema_hit *hit, const extreme *e, const double *x, size_t st, size_t span,
+                    size_t c, int bits, double fs)
 {
-    size_t L = x->L, nch = x->nch, nl = x->nl, nr = x->nr;
-    size_t b0 = hit->block_start, lz = hit->lead_zeros, end = lz + span;
+    double full = bits > 0 ? 1.0 - 2.0 * ldexp(1.0, -(bits - 1)) : INFINITY;
+    double lsb = bits > 0 ? ldexp(1.0, -(bits - 1)) : 0.0;
+    if (!(e->xmax > 0))
+        return 0;
+    int reach = e->xmax >= full, clip = e->xmax >= 256.0 * lsb && e->ties >= 3;
+    if (!reach && !clip)
+        return 0;
+    size_t at = 0;
+    while (at < span && fabs(x[at * st]) != e->xmax)
+        at++;
+    if (reach)
+        ema_hit_reject(hit, EMA_HIT_OVERLOAD, "overload: channel %zu reaches full scale at %.4f s",
+                       c + 1, (double)(hit->block_start + at) / fs);
+    else
+        ema_hit_reject(hit, EMA_HIT_OVERLOAD,
+                       "overload: channel %zu clipped (%zu samples at %.6g) from %.4f s", c + 1,
+                       e->ties, x[at * st], (double)(hit->block_start + at) / fs);
+    return 1;
+}
+
+/* The force block of a hit in w->tb[0]: offset before the pulse removed, in newtons, force and
+ * exponential windows; only the frames the force window leaves non-zero are written. */
+static void force_block(const run_ctx *x, worker_ws *w, const ema_hit *hit, const double *d,
+                        size_t span)
+{
+    size_t nch = x->nch, b0 = hit->block_start, lz = hit->lead_zeros, end = lz + span;
     size_t npre = hit->pulse_start > b0 ? hit->pulse_start - b0 : 0;
     if (npre > span)
         npre = span;
-    /* force: only the frames the force window leaves non-zero */
+    const double *f = d + b0 * nch + x->force_col;
+    double m = offset_of(f, nch, npre), s = x->force_factor;
+    double *t = w->tb[0];
+    size_t stop = end < x->fw_end ? end : x->fw_end;
+    memset(t, 0, lz * sizeof *t);
+    for (size_t k = lz; k < stop; k++)
+        t[k] = (f[(k - lz) * nch] - m) * s * x->wf[k];
+    if (stop < w->filled[0])
+        memset(t + stop, 0, (w->filled[0] - stop) * sizeof *t);
+    w->filled[0] = stop;
+}
+
+/* What the caller found out about a hit's block before push_hit. */
+typedef struct {
+    size_t span;           /* recorded frames from hit->block_start (the rest of the block is 0) */
+    cut_kind cut;          /* why the span is shorter than the block */
+    double cut_s;          /* where: the end of the recording or the next trigger, s */
+    int into_next;         /* a given block length runs into the next hit (rejected after the
+                              double-hit and overload checks, as ema_hit_check_block orders them) */
+    double next_s;         /* the next trigger, s */
+    const double *rest;    /* per response: its RMS just before the pulse */
+    const double *noise;   /* per response: the recording's quietest rest */
+    int bits;              /* bits of integer samples, 0 for float */
+    size_t group;          /* the excitation node's index */
+} block_info;
+
+/* One hit: every channel's block made in one pass (offsets removed, scaled, windowed) that also
+ * gathers what the checks need (largest raw magnitude and its ties, the peak, the tail); then the
+ * checks in the order of ema_hit_check_block and the spectral checks; if accepted, one FFT per
+ * channel and the node's sums. Returns 1 when accepted. */
+static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, const block_info *bi)
+{
+    size_t L = x->L, nch = x->nch, nl = x->nl, nr = x->nr, span = bi->span;
+    size_t b0 = hit->block_start, lz = hit->lead_zeros, end = lz + span;
+    size_t npre = hit->pulse_start > b0 ? hit->pulse_start - b0 : 0;
+    const ema_processing *p = x->p;
+    if (npre > span)
+        npre = span;
+    extreme ex[1024];
+    double peak_resp[1024], tail_rms[1024];
+    /* force: the frames the force window leaves non-zero, then magnitude and double hit */
+    const double *f = d + b0 * nch + x->force_col;
+    size_t dbl = 0; /* 1 + frame of the first sample past the pulse above the double-hit level */
+    force_block(x, w, hit, d, span);
     {
-        const double *f = d + b0 * nch + x->force_col;
-        double m = offset_of(f, nch, npre), s = x->force_factor;
-        double *t = w->tb[0];
-        size_t stop = end < x->fw_end ? end : x->fw_end;
-        memset(t, 0, lz * sizeof *t);
-        for (size_t k = lz; k < stop; k++)
-            t[k] = (f[(k - lz) * nch] - m) * s * x->wf[k];
-        if (stop < w->filled[0])
-            memset(t + stop, 0, (w->filled[0] - stop) * sizeof *t);
-        w->filled[0] = stop;
-        fftw_execute_dft_r2c(w->plan, t, w->spec);
-        for (size_t k = 0; k < nl; k++)
-            w->F[k] = w->spec[k];
-    }
-    if (x->check_pulse) {
-        /* how far the force spectrum falls inside the band, against its level at 0 Hz */
-        double f0 = fabs(creal(w->spec[0])), worst = INFINITY;
-        size_t kw = 0;
-        for (size_t k = x->check_k0; k <= x->check_k1 && k < nl; k++)
-            if (cabs(w->F[k]) < worst)
-                worst = cabs(w->F[k]), kw = k;
-        double drop_db = 20.0 * log10(f0 / fmax(worst, 1e-300));
-        if (f0 > 0 && isfinite(worst) && drop_db > x->p->pulse_drop_db) {
-            ema_hit_reject(hit, EMA_HIT_PULSE_TOO_LONG,
-                           "pulse too long for the band: force spectrum %.1f dB down at %.1f Hz "
-                           "(limit %.0f dB)",
-                           drop_db, (double)kw * x->fs / (double)L, x->p->pulse_drop_db);
-            return;
+        size_t pe = hit->pulse_end - b0;
+        double lim = p->double_hit_level * fabs(f[(hit->peak - b0) * nch]), xmax = 0;
+        size_t ties = 0;
+        /* one pass: the largest magnitude with its ties, and the first sample past the pulse
+         * above the double-hit level */
+        const double *q = f;
+        for (size_t k = 0; k < span; k++, q += nch) {
+            double a = fabs(*q);
+            if (a >= xmax) {
+                ties = a > xmax ? 1 : ties + 1;
+                xmax = a;
+            }
+            if (a > lim && !dbl && k >= pe)
+                dbl = k + 1;
         }
+        ex[x->force_col] = (extreme){xmax, ties};
     }
-    /* responses: one pass each that makes the block and measures peak, tail and noise */
-    size_t tail = tail_frames(L);
-    size_t t0 = end > tail ? end - tail : 0;
+    /* responses: block, raw extreme, windowed peak and tail */
+    size_t tail = tail_frames(L), t0 = end > tail ? end - tail : 0;
     for (size_t j = 0; j < nr; j++) {
-        const double *r = d + b0 * nch + x->resp_col[j];
+        const double *restrict r = d + b0 * nch + x->resp_col[j];
+        const double *restrict we = x->we;
         double m = offset_of(r, nch, npre), s = x->resp_factor[j];
-        double *t = w->tb[1 + j];
+        double *restrict t = w->tb[1 + j];
         memset(t, 0, lz * sizeof *t);
-        double peak = 0, s2 = 0;
-        if (x->we) {
-            for (size_t k = lz; k < end; k++) {
-                double v = (r[(k - lz) * nch] - m) * s * x->we[k];
+        double peak = 0, xmax = 0, s2 = 0;
+        size_t ties = 0;
+        /* two copies of the loop, with and without the exponential window */
+        const double *restrict q = r;
+        if (we) {
+            for (size_t k = lz; k < end; k++, q += nch) {
+                double raw = *q, a = fabs(raw);
+                if (a >= xmax) {
+                    ties = a > xmax ? 1 : ties + 1;
+                    xmax = a;
+                }
+                double v = (raw - m) * s * we[k], av = fabs(v);
                 t[k] = v;
-                peak = fmax(peak, fabs(v));
+                peak = av > peak ? av : peak;
             }
         } else {
-            for (size_t k = lz; k < end; k++) {
-                double v = (r[(k - lz) * nch] - m) * s;
+            for (size_t k = lz; k < end; k++, q += nch) {
+                double raw = *q, a = fabs(raw);
+                if (a >= xmax) {
+                    ties = a > xmax ? 1 : ties + 1;
+                    xmax = a;
+                }
+                double v = (raw - m) * s, av = fabs(v);
                 t[k] = v;
-                peak = fmax(peak, fabs(v));
+                peak = av > peak ? av : peak;
             }
         }
         for (size_t k = t0; k < end; k++)
@@ -323,57 +352,128 @@ static void push_hit(const run_ctx *x, worker_ws *w, ema_hit *hit, const double 
         if (end < w->filled[1 + j])
             memset(t + end, 0, (w->filled[1 + j] - end) * sizeof *t);
         w->filled[1 + j] = end;
-        double rms = sqrt(s2 / (double)(end - t0));
+        ex[x->resp_col[j]] = (extreme){xmax, ties};
+        peak_resp[j] = peak;
+        tail_rms[j] = sqrt(s2 / (double)(end - t0));
+    }
+    /* the checks of ema_hit_check_block, in its order */
+    if (dbl) {
+        size_t k = dbl - 1;
+        ema_hit_reject(hit, EMA_HIT_DOUBLE,
+                       "double hit: second pulse %.1f ms after the first, %.0f %% of its peak",
+                       1e3 * (double)(k + b0 - hit->peak) / x->fs,
+                       100.0 * fabs(f[k * nch]) / fabs(f[(hit->peak - b0) * nch]));
+        return 0;
+    }
+    for (size_t c = 0; c < nch; c++) {
+        const double *xc = d + b0 * nch + c;
+        int used = c == x->force_col;
+        for (size_t j = 0; j < nr && !used; j++)
+            used = x->resp_col[j] == c;
+        if (!used) {
+            /* a channel the campaign does not use is checked all the same */
+            double xmax = 0;
+            size_t ties = 0;
+            for (size_t k = 0; k < span; k++) {
+                double a = fabs(xc[k * nch]);
+                if (a > xmax)
+                    xmax = a, ties = 0;
+                ties += a == xmax;
+            }
+            ex[c] = (extreme){xmax, ties};
+        }
+        if (overload(hit, &ex[c], xc, nch, span, c, bi->bits, x->fs))
+            return 0;
+    }
+    if (bi->into_next) {
+        ema_hit_reject(hit, EMA_HIT_NO_ROOM, "block of %.3f s runs into the next hit at %.3f s",
+                       (double)L / x->fs, bi->next_s);
+        return 0;
+    }
+    fftw_execute_dft_r2c(x->plan, w->tb[0], w->F);
+    if (x->check_pulse) {
+        /* how far the force spectrum falls inside the band, against its level at 0 Hz */
+        double f0 = fabs(creal(w->F[0])), worst = INFINITY;
+        size_t kw = 0;
+        for (size_t k = x->check_k0; k <= x->check_k1 && k < nl; k++)
+            if (cabs(w->F[k]) < worst)
+                worst = cabs(w->F[k]), kw = k;
+        double drop_db = 20.0 * log10(f0 / fmax(worst, 1e-300));
+        if (f0 > 0 && isfinite(worst) && drop_db > p->pulse_drop_db) {
+            ema_hit_reject(hit, EMA_HIT_PULSE_TOO_LONG,
+                           "pulse too long for the band: force spectrum %.1f dB down at %.1f Hz "
+                           "(limit %.0f dB)",
+                           drop_db, (double)kw * x->fs / (double)L, p->pulse_drop_db);
+            return 0;
+        }
+    }
+    for (size_t j = 0; j < nr; j++) {
+        double peak = peak_resp[j], rms = tail_rms[j], lim = p->decay_limit;
         /* still moving when the hit comes (the previous hit has not died out): more than the
          * decay limit of the peak and more than three times the quietest rest of the recording */
-        if (x->p->decay_limit > 0 && peak > 0 && rest[j] > x->p->decay_limit * peak &&
-            rest[j] > 3.0 * noise[j]) {
+        if (lim > 0 && peak > 0 && bi->rest[j] > lim * peak && bi->rest[j] > 3.0 * bi->noise[j]) {
             ema_hit_reject(hit, EMA_HIT_NOT_AT_REST,
                            "response %zu still moving when the hit comes: %.1f %% of its peak "
                            "(limit %.1f %%)",
-                           j + 1, 100.0 * rest[j] / peak, 100.0 * x->p->decay_limit);
-            return;
+                           j + 1, 100.0 * bi->rest[j] / peak, 100.0 * lim);
+            return 0;
         }
         /* a tail at the level of the recording's noise has decayed: this keeps channels that see
          * only sensor noise (a fixed rim) */
-        if (x->p->decay_limit > 0 && peak > 0 && rms > x->p->decay_limit * peak &&
-            rms > 3.0 * noise[j]) {
-            if (cut == CUT_END)
+        if (lim > 0 && peak > 0 && rms > lim * peak && rms > 3.0 * bi->noise[j]) {
+            if (bi->cut == CUT_END)
                 ema_hit_reject(hit, EMA_HIT_NO_ROOM,
                                "block of %.3f s from %.3f s runs past the end of the recording "
                                "(%.3f s) before response %zu has decayed (%.1f %% of its peak)",
-                               (double)L / x->fs, (double)b0 / x->fs, cut_s, j + 1,
+                               (double)L / x->fs, (double)b0 / x->fs, bi->cut_s, j + 1,
                                100.0 * rms / peak);
-            else if (cut == CUT_NEXT)
+            else if (bi->cut == CUT_NEXT)
                 ema_hit_reject(hit, EMA_HIT_NO_ROOM,
                                "block of %.3f s runs into the next hit at %.3f s before response "
                                "%zu has decayed (%.1f %% of its peak)",
-                               (double)L / x->fs, cut_s, j + 1, 100.0 * rms / peak);
+                               (double)L / x->fs, bi->cut_s, j + 1, 100.0 * rms / peak);
             else
                 ema_hit_reject(hit, EMA_HIT_NOT_DECAYED,
-                           "response %zu not decayed by the block end: last 5 %% at %.1f %% of "
-                           "its peak (limit %.1f %%)",
-                           j + 1, 100.0 * rms / peak, 100.0 * x->p->decay_limit);
-            return;
+                               "response %zu not decayed by the block end: last 5 %% at %.1f %% of "
+                               "its peak (limit %.1f %%)",
+                               j + 1, 100.0 * rms / peak, 100.0 * lim);
+            return 0;
         }
     }
-    /* accepted: spectra and sums (the common factor dt of every spectrum cancels in every
-     * estimator and in the coherence, so it is left out) */
-    sums *a = &w->local;
-    for (size_t k = 0; k < nl; k++)
-        a->gff[k] += creal(w->F[k]) * creal(w->F[k]) + cimag(w->F[k]) * cimag(w->F[k]);
+    /* accepted: spectra and sums in real arithmetic (the common factor dt of every spectrum
+     * cancels in every estimator and in the coherence, so it is left out), added under the
+     * node's lock (two recordings of one node may be processed at once) */
+    node_sums *ns = &x->node[bi->group];
+    const double *restrict F = (const double *)w->F;
     for (size_t j = 0; j < nr; j++) {
-        fftw_execute_dft_r2c(w->plan, w->tb[1 + j], w->spec);
-        double complex *gxf = a->gxf + j * nl;
-        double *gxx = a->gxx + j * nl;
-        const double complex *df = x->dfac[j];
-        for (size_t k = 0; k < nl; k++) {
-            double complex X = df ? w->spec[k] * df[k] : w->spec[k];
-            gxf[k] += X * conj(w->F[k]);
-            gxx[k] += creal(X) * creal(X) + cimag(X) * cimag(X);
+        fftw_execute_dft_r2c(x->plan, w->tb[1 + j], w->spec);
+        size_t col = bi->group * nr + j;
+        double *restrict gxf = (double *)(x->acc->h + col * nl);
+        double *restrict gxx = x->acc->coherence + col * nl;
+        double *restrict X = (double *)w->spec;
+        const double *restrict df = (const double *)x->dfac[j];
+        if (df)
+            for (size_t k = 0; k < nl; k++) {
+                double xr = X[2 * k], xi = X[2 * k + 1], dr = df[2 * k], di = df[2 * k + 1];
+                X[2 * k] = xr * dr - xi * di;
+                X[2 * k + 1] = xr * di + xi * dr;
+            }
+        pthread_mutex_lock(&ns->lock);
+        if (j == 0) {
+            double *restrict gff = ns->gff;
+            for (size_t k = 0; k < nl; k++)
+                gff[k] += F[2 * k] * F[2 * k] + F[2 * k + 1] * F[2 * k + 1];
+            ns->count++;
         }
+        for (size_t k = 0; k < nl; k++) {
+            double xr = X[2 * k], xi = X[2 * k + 1], fr = F[2 * k], fi = F[2 * k + 1];
+            gxf[2 * k] += xr * fr + xi * fi;
+            gxf[2 * k + 1] += xi * fr - xr * fi;
+            gxx[k] += xr * xr + xi * xi;
+        }
+        pthread_mutex_unlock(&ns->lock);
     }
-    a->count++;
+    return 1;
 }
 
 /* How much each response moves before each hit: the RMS (offset removed, SI units) over up to
@@ -444,7 +544,7 @@ static size_t block_span(const run_ctx *x, ema_hit *hits, size_t h, size_t nh, s
     return span;
 }
 
-/* Find and check the hits of the recording in w->rb, estimate, merge into its node's sums. */
+/* Find and check the hits of the recording in w->rb, estimate, add to its node's sums. */
 static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_error *err)
 {
     const ema_campaign *c = x->c;
@@ -464,10 +564,7 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
     }
     size_t nh = n_found < MAX_HITS ? n_found : MAX_HITS;
     rep->n_found = n_found;
-    const double *chans[1024];
-    for (size_t ch = 0; ch < nch; ch++)
-        chans[ch] = d + ch;
-    sums_reset(&w->local, x->nl, x->nr);
+    size_t accepted = 0;
     double rest[MAX_HITS * 64], *restp = rest, noise[64], *noisep = noise;
     if (x->nr > 64) {
         restp = ema_calloc(MAX_HITS * x->nr, sizeof *restp);
@@ -486,14 +583,13 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
         size_t span = block_span(x, hits, h, nh, n, &cut, &cut_s);
         if (hit->verdict != EMA_HIT_OK)
             continue;
-        ema_hit_check_span(hit, span, chans, nch, nch, x->force_col, rb->bits, x->fs, x->p);
-        if (!x->block_auto && h + 1 < nh &&
-            hit->block_start + span > hits[h + 1].block_start)
-            ema_hit_reject(hit, EMA_HIT_NO_ROOM, "block of %.3f s runs into the next hit at %.3f s",
-                           (double)x->L / x->fs, (double)hits[h + 1].trigger / x->fs);
-        if (hit->verdict != EMA_HIT_OK)
-            continue;
-        push_hit(x, w, hit, d, span, cut, cut_s, restp + h * x->nr, noisep);
+        block_info bi = {span, cut, cut_s, 0, 0.0, restp + h * x->nr, noisep, rb->bits,
+                         x->rec_group[i]};
+        if (!x->block_auto && h + 1 < nh && hit->block_start + span > hits[h + 1].block_start) {
+            bi.into_next = 1;
+            bi.next_s = (double)hits[h + 1].trigger / x->fs;
+        }
+        accepted += (size_t)push_hit(x, w, hit, d, &bi);
     }
     if (restp != rest) {
         free(restp);
@@ -501,7 +597,7 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
     }
     rep->n_hits = nh;
     memcpy(rep->hits, hits, nh * sizeof *hits);
-    rep->n_accepted = w->local.count;
+    rep->n_accepted = accepted;
     if (rep->n_accepted == 0) {
         char why[400] = "";
         for (size_t h = 0; h < nh && strlen(why) < 300; h++) {
@@ -512,9 +608,6 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
         return ema_fail(err, EMA_ENODATA, "%s: no accepted hit (%zu found: %s)", rs->file,
                         n_found, why);
     }
-    pthread_mutex_lock(&x->lock);
-    sums_add(&x->group[x->rec_group[i]], &w->local, x->nl, x->nr);
-    pthread_mutex_unlock(&x->lock);
     return EMA_OK;
 }
 
@@ -556,7 +649,7 @@ static void *worker(void *arg)
     memset(&w, 0, sizeof w);
     ema_error err;
     ema_error_clear(&err);
-    if (worker_init(x, &w, &err))
+    if (worker_blocks(x, &w, &err))
         record_failure(x, 0, &err);
     else
         work_loop(x, &w);
@@ -772,7 +865,7 @@ static ema_status settle(run_ctx *x, worker_ws *w, ema_error *err)
     if (k_lo > k_hi)
         return ema_fail(err, EMA_EINVAL, "%s: processing.band_hz [%g, %g] Hz holds no line of "
                         "spacing %g Hz", c->path, p->band_lo_hz, hi, df);
-    x->nl = k_hi + 1;
+    x->nl = x->nl_all = k_hi + 1;
     x->pre = pre;
     size_t flat = pre + (size_t)llround(fw * fs);
     size_t taper = (size_t)llround(0.25 * fw * fs);
@@ -798,19 +891,25 @@ static ema_status settle(run_ctx *x, worker_ws *w, ema_error *err)
     rep->pulse_drop_db = p->pulse_drop_db;
     /* the exponential window, given or from the decay of the first recording's responses */
     double e = p->exp_window_end;
-    if (!(e > 0)) {
-        rep->exp_window_from_data = 1;
+    /* the first recording's hits with their blocks checked (the exponential window and the lines
+     * kept while running are chosen from them) */
+    {
         const double *chans[1024];
         for (size_t ch = 0; ch < x->nch; ch++)
             chans[ch] = rb->data + ch;
-        ema_hit checked[MAX_HITS];
-        memcpy(checked, hits, nh * sizeof *hits);
+        memcpy(x->hits0, hits, nh * sizeof *hits);
+        x->nh0 = nh;
         for (size_t h = 0; h < nh; h++) {
-            size_t span = block_span(x, checked, h, nh, n, NULL, NULL);
-            if (checked[h].verdict == EMA_HIT_OK)
-                ema_hit_check_span(&checked[h], span, chans, x->nch, x->nch, x->force_col,
+            size_t span = block_span(x, x->hits0, h, nh, n, NULL, NULL);
+            if (x->hits0[h].verdict == EMA_HIT_OK)
+                ema_hit_check_span(&x->hits0[h], span, chans, x->nch, x->nch, x->force_col,
                                    rb->bits, fs, p);
         }
+    }
+    if (!(e > 0)) {
+        rep->exp_window_from_data = 1;
+        ema_hit checked[MAX_HITS];
+        memcpy(checked, x->hits0, nh * sizeof *hits);
         if ((st = choose_exp_window(x, rb, checked, nh, &e, err)))
             return st;
     } else {
@@ -846,20 +945,79 @@ static ema_status settle(run_ctx *x, worker_ws *w, ema_error *err)
             x->dfac[j][k] = po > 0 ? f : cabs(f) > 0 ? 1.0 / f : 0.0;
         }
     }
-    x->group = ema_calloc(x->n_groups, sizeof *x->group);
-    if (!x->group)
+    return EMA_OK;
+}
+
+/* The lines kept while running, for a band from the data: the first recording's force spectrum
+ * (its accepted-looking hits, normalised to 0 Hz, averaged) falls pulse_drop_db below its 0 Hz
+ * level at line kc; the band of the whole campaign is taken to end below 1.5 kc (+ 8 lines).
+ * If it does not, the run is made again with every line (see ema_frf_run), so the rule costs
+ * nothing in exactness; it saves the sums of lines that no band reaches. */
+static size_t provisional_lines(const run_ctx *x, worker_ws *w)
+{
+    size_t k_cap = x->nl_all - 1, n_half = x->n_half;
+    double lim = pow(10.0, -x->p->pulse_drop_db / 10.0);
+    double *mean = ema_calloc(k_cap + 1, sizeof *mean);
+    if (!mean)
+        return x->nl_all;
+    int used = 0;
+    for (size_t h = 0; h < x->nh0; h++) {
+        const ema_hit *hit = &x->hits0[h];
+        ema_hit tmp[MAX_HITS];
+        memcpy(tmp, x->hits0, x->nh0 * sizeof *tmp);
+        size_t span = block_span(x, tmp, h, x->nh0, w->rb.n_frames, NULL, NULL);
+        if (hit->verdict != EMA_HIT_OK || tmp[h].verdict != EMA_HIT_OK || span == 0)
+            continue;
+        force_block(x, w, hit, w->rb.data, span);
+        fftw_execute_dft_r2c(x->plan, w->tb[0], w->F);
+        const double *F = (const double *)w->F;
+        double g0 = F[0] * F[0] + F[1] * F[1];
+        if (!(g0 > 0))
+            continue;
+        for (size_t k = 0; k <= k_cap && k < n_half; k++)
+            mean[k] += (F[2 * k] * F[2 * k] + F[2 * k + 1] * F[2 * k + 1]) / g0;
+        used++;
+    }
+    size_t keep = x->nl_all;
+    for (size_t k = 1; used && k <= k_cap; k++)
+        if (mean[k] / used < lim) {
+            size_t want = k + k / 2 + 8;
+            keep = want < x->nl_all ? want : x->nl_all;
+            break;
+        }
+    free(mean);
+    return keep;
+}
+
+/* The sums of every excitation node, for x->nl lines: zeroed (calloc), so every hit adds. */
+static ema_status alloc_sums(run_ctx *x, ema_error *err)
+{
+    ema_status st = ema_frf_set_alloc(&x->acc, x->nl, x->n_groups * x->nr, 1, err);
+    if (st)
+        return st;
+    size_t n = x->nl * x->n_groups * x->nr;
+    ema_prefault(x->acc->h, n * sizeof *x->acc->h);
+    ema_prefault(x->acc->coherence, n * sizeof *x->acc->coherence);
+    x->node = ema_calloc(x->n_groups, sizeof *x->node);
+    if (!x->node)
         return ema_fail(err, EMA_ENOMEM, "out of memory");
-    for (size_t g = 0; g < x->n_groups; g++)
-        if (sums_alloc(&x->group[g], x->nl, x->nr))
+    for (size_t g = 0; g < x->n_groups; g++) {
+        pthread_mutex_init(&x->node[g].lock, NULL);
+        x->node[g].gff = ema_calloc(x->nl, sizeof *x->node[g].gff);
+        if (!x->node[g].gff)
             return ema_fail(err, EMA_ENOMEM, "out of memory");
+    }
     return EMA_OK;
 }
 
 /* The band from the data: the last line up to band_limit_hz where the force spectrum averaged
  * over the excitation nodes (each node's sum over its hits, normalised to its 0 Hz line) is
- * within pulse_drop_db of its 0 Hz level. Returns that line (>= 0). */
-static size_t band_from_force(run_ctx *x)
+ * within pulse_drop_db of its 0 Hz level. Returns that line (>= 0); *short_lines is set when the
+ * spectrum is still within the limit at the last line kept while fewer lines were kept than the
+ * band may reach (the run must then be made with every line). */
+static size_t band_from_force(run_ctx *x, int *short_lines)
 {
+    *short_lines = 0;
     ema_frf_report *rep = x->report;
     double df = x->fs / (double)x->L;
     size_t k_cap = (size_t)floor(rep->band_limit_hz / df + 1e-9);
@@ -870,7 +1028,7 @@ static size_t band_from_force(run_ctx *x)
         return k_cap;
     size_t ng = 0;
     for (size_t g = 0; g < x->n_groups; g++) {
-        const sums *s = &x->group[g];
+        const node_sums *s = &x->node[g];
         if (s->count == 0 || !(s->gff[0] > 0))
             continue;
         for (size_t k = 0; k <= k_cap; k++)
@@ -887,6 +1045,8 @@ static size_t band_from_force(run_ctx *x)
                 break;
             }
         rep->band_edge_db = 10.0 * log10(fmax(mean[k_hi] / (double)ng, 1e-300));
+        if (isnan(rep->band_drop_hz) && x->nl < x->nl_all)
+            *short_lines = 1;
     }
     free(mean);
     return k_hi;
@@ -894,10 +1054,18 @@ static size_t band_from_force(run_ctx *x)
 
 static void free_ctx(run_ctx *x)
 {
-    if (x->group)
-        for (size_t g = 0; g < x->n_groups; g++)
-            sums_free(&x->group[g]);
-    free(x->group);
+    if (x->plan) {
+        ema_fftw_lock();
+        fftw_destroy_plan(x->plan);
+        ema_fftw_unlock();
+    }
+    if (x->node)
+        for (size_t g = 0; g < x->n_groups; g++) {
+            free(x->node[g].gff);
+            pthread_mutex_destroy(&x->node[g].lock);
+        }
+    free(x->node);
+    ema_frf_set_free(x->acc);
     if (x->dfac)
         for (size_t j = 0; j < x->nr; j++)
             free(x->dfac[j]);
@@ -912,30 +1080,42 @@ static void free_ctx(run_ctx *x)
     pthread_mutex_destroy(&x->lock);
 }
 
-/* The FRF set of lines k_lo .. k_hi of the sums. */
+/* The FRF set of lines k_lo .. k_hi: the sums in x->acc turned into FRFs and coherence in place
+ * and packed to the band's lines (every FRF's lines move down or stay, in order, so nothing is
+ * overwritten before it is read); the set leaves x. */
 static ema_status make_set(run_ctx *x, ema_estimator which, size_t k_lo, size_t k_hi,
                            ema_frf_set **out, ema_error *err)
 {
     const ema_campaign *c = x->c;
-    size_t nl = k_hi - k_lo + 1, nr = x->nr;
-    ema_frf_set *set = NULL;
-    ema_status st = ema_frf_set_alloc(&set, nl, x->n_groups * nr, 1, err);
-    if (st)
-        return st;
+    size_t nb = k_hi - k_lo + 1, nl = x->nl, nr = x->nr;
+    ema_frf_set *set = x->acc;
+    for (size_t g = 0; g < x->n_groups; g++) {
+        const double *gff = x->node[g].gff;
+        for (size_t j = 0; j < nr; j++) {
+            size_t col = g * nr + j;
+            double complex *h = set->h;
+            double *coh = set->coherence;
+            for (size_t q = 0; q < nb; q++) {
+                size_t from = col * nl + k_lo + q, to = col * nb + q;
+                double complex v;
+                double cv;
+                ema_frf_value(which, gff[k_lo + q], h[from], coh[from], &v, &cv);
+                h[to] = v;
+                coh[to] = cv;
+            }
+        }
+    }
     double df = x->fs / (double)x->L;
+    set->n_freq = nb;
     set->f0_hz = (double)k_lo * df;
     set->df_hz = df;
     set->type = c->frf_type;
     set->exp_window_tau_s = x->tau;
     for (size_t g = 0; g < x->n_groups; g++) {
-        size_t base = g * nr;
-        const sums *s = &x->group[g];
-        ema_frf_from_sums(which, s->gff, s->gxf, s->gxx, x->nl, k_lo, nl, nr, set->h + base * nl,
-                          set->coherence + base * nl, nl);
         const ema_point *ep = ema_campaign_point(c, x->group_node[g]);
         for (size_t j = 0; j < nr; j++) {
-            set->ref_node[base + j] = x->group_node[g];
-            set->ref_dir[base + j] = ep ? ep->direction : EMA_DIR_RADIAL;
+            set->ref_node[g * nr + j] = x->group_node[g];
+            set->ref_dir[g * nr + j] = ep ? ep->direction : EMA_DIR_RADIAL;
         }
     }
     size_t j = 0;
@@ -948,10 +1128,10 @@ static ema_status make_set(run_ctx *x, ema_estimator which, size_t k_lo, size_t 
         }
         j++;
     }
-    if ((st = ema_frf_set_set_points(set, c->points, c->n_points, err))) {
-        ema_frf_set_free(set);
+    ema_status st = ema_frf_set_set_points(set, c->points, c->n_points, err);
+    if (st)
         return st;
-    }
+    x->acc = NULL;
     *out = set;
     return EMA_OK;
 }
@@ -963,7 +1143,7 @@ static void coherence_report(run_ctx *x, const ema_frf_set *set)
     size_t nl = set->n_freq, nr = x->nr;
     for (size_t i = 0; i < x->c->n_recordings; i++) {
         size_t g = x->rec_group[i];
-        int enough = x->group[g].count >= 2;
+        int enough = x->node[g].count >= 2;
         double m = INFINITY;
         for (size_t j = 0; j < nr; j++) {
             double mj = INFINITY;
@@ -980,15 +1160,13 @@ static void coherence_report(run_ctx *x, const ema_frf_set *set)
     }
 }
 
-ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
-                       ema_frf_set **out, ema_frf_report **report_out, ema_error *err)
+/* One run; all_lines: keep every line a band from the data may reach. *again is set when the
+ * lines kept turned out too few for the band (nothing is returned then). */
+static ema_status run_once(const ema_campaign *c, const ema_frf_run_options *opt, int all_lines,
+                           ema_frf_set **out, ema_frf_report **report_out, int *again,
+                           ema_error *err)
 {
-    *out = NULL;
-    if (report_out)
-        *report_out = NULL;
-    ema_frf_run_options dflt;
-    ema_frf_run_options_default(&dflt);
-    const ema_frf_run_options *opt = opt_in ? opt_in : &dflt;
+    *again = 0;
     run_ctx x;
     memset(&x, 0, sizeof x);
     pthread_mutex_init(&x.lock, NULL);
@@ -1017,6 +1195,7 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
         return ema_fail(err, EMA_ENOMEM, "out of memory");
     }
     x.report = rep;
+    ema_prefault(rep->recordings, c->n_recordings * sizeof *rep->recordings);
     rep->n_recordings = c->n_recordings;
     for (size_t i = 0; i < c->n_recordings; i++) {
         ema_frf_recording_report *q = &rep->recordings[i];
@@ -1054,7 +1233,20 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
     /* The first recording settles the sample rate, the block and the windows; it is processed on
      * this thread while the workers take the others. */
     if ((st = load_recording(&x, 0, &w0.rb, err)) || (st = settle(&x, &w0, err)) ||
-        (st = worker_init(&x, &w0, err)))
+        (st = worker_blocks(&x, &w0, err)))
+        goto done;
+    /* one plan for every worker: the planner is not thread-safe, fftw_execute_dft_r2c is; every
+     * block is allocated by fftw_alloc_real, so it has the alignment the plan was made for */
+    ema_fftw_lock();
+    x.plan = fftw_plan_dft_r2c_1d((int)x.L, w0.tb[0], w0.spec, FFTW_ESTIMATE);
+    ema_fftw_unlock();
+    if (!x.plan) {
+        st = ema_fail(err, EMA_EINTERNAL, "FFTW could not make a plan of %zu points", x.L);
+        goto done;
+    }
+    if (rep->band_from_data && !opt->full_band && !all_lines)
+        x.nl = provisional_lines(&x, &w0);
+    if ((st = alloc_sums(&x, err)))
         goto done;
     x.next = 1;
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
@@ -1100,7 +1292,12 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
         double df = x.fs / (double)x.L;
         size_t k_lo = (size_t)ceil(x.p->band_lo_hz / df - 1e-9), k_hi;
         if (rep->band_from_data) {
-            k_hi = band_from_force(&x);
+            int short_lines;
+            k_hi = band_from_force(&x, &short_lines);
+            if (short_lines) {
+                *again = 1;
+                goto done;
+            }
             rep->band_hi_hz = (double)k_hi * df;
             if (k_hi < 4) {
                 st = ema_fail(err, EMA_ENODATA,
@@ -1126,6 +1323,31 @@ ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
 done:
     worker_free(&w0, x.nr);
     free_ctx(&x);
+    if (report_out)
+        *report_out = rep;
+    else
+        ema_frf_report_free(rep);
+    return st;
+}
+
+ema_status ema_frf_run(const ema_campaign *c, const ema_frf_run_options *opt_in,
+                       ema_frf_set **out, ema_frf_report **report_out, ema_error *err)
+{
+    *out = NULL;
+    if (report_out)
+        *report_out = NULL;
+    ema_frf_run_options dflt;
+    ema_frf_run_options_default(&dflt);
+    const ema_frf_run_options *opt = opt_in ? opt_in : &dflt;
+    int again;
+    ema_frf_report *rep = NULL;
+    ema_status st = run_once(c, opt, 0, out, &rep, &again, err);
+    if (again) {
+        /* the band reaches further than the first recording suggested: every line, once more */
+        ema_frf_report_free(rep);
+        rep = NULL;
+        st = run_once(c, opt, 1, out, &rep, &again, err);
+    }
     if (report_out)
         *report_out = rep;
     else

@@ -59,9 +59,18 @@ ema_status ema_hits_find_strided(const double *force, size_t st, double scale, s
     *n_found = 0;
     if (!(fs_hz > 0) || n == 0)
         return ema_fail(err, EMA_EINVAL, "empty force signal");
-    double fpeak = 0;
-    for (size_t k = 0; k < n; k++)
-        fpeak = fmax(fpeak, fabs(force[k * st]));
+    double fpeak = 0, fpeak2 = 0;
+    size_t k2 = 0;
+    for (; k2 + 2 <= n; k2 += 2) {
+        double a = fabs(force[k2 * st]), b = fabs(force[(k2 + 1) * st]);
+        fpeak = a > fpeak ? a : fpeak;
+        fpeak2 = b > fpeak2 ? b : fpeak2;
+    }
+    if (k2 < n) {
+        double a = fabs(force[k2 * st]);
+        fpeak = a > fpeak ? a : fpeak;
+    }
+    fpeak = fpeak2 > fpeak ? fpeak2 : fpeak;
     if (!(fpeak > 0))
         return ema_fail(err, EMA_ENODATA, "force channel is zero everywhere: no hit");
     double thr = p->trigger_level * fpeak;
@@ -72,6 +81,10 @@ ema_status ema_hits_find_strided(const double *force, size_t st, double scale, s
     double last_width = 0;
     int have_last = 0;
     while (k < n) {
+        /* the quiet part between hits: four samples per test */
+        while (k + 4 <= n && fabs(force[k * st]) < thr && fabs(force[(k + 1) * st]) < thr &&
+               fabs(force[(k + 2) * st]) < thr && fabs(force[(k + 3) * st]) < thr)
+            k += 4;
         while (k < n && fabs(force[k * st]) < thr)
             k++;
         if (k >= n)

@@ -5,6 +5,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sndfile.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "ema/recording.h"
 #include "frf_private.h"
@@ -18,23 +21,53 @@ void ema_recording_free(ema_recording *r)
     free(r);
 }
 
-/* Any non-finite value among v[0..n)? (exponent bits all ones; an OR over the words, which the
- * compiler vectorises) */
+void ema_prefault(void *p, size_t bytes)
+{
+#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+    long page = sysconf(_SC_PAGESIZE);
+    if (page <= 0 || bytes < 16 * (size_t)page)
+        return;
+    uintptr_t a = ((uintptr_t)p + (uintptr_t)page - 1) & ~((uintptr_t)page - 1);
+    uintptr_t b = ((uintptr_t)p + bytes) & ~((uintptr_t)page - 1);
+    if (b > a)
+        (void)madvise((void *)a, b - a, MADV_POPULATE_WRITE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
+}
+
+/* Any non-finite value among v[0..n)? Exponent bits all ones: (u & E) + 2^52 carries into the
+ * sign bit exactly then. Four independent accumulators, integer operations only. */
 static int any_nonfinite(const double *v, size_t n)
 {
-    uint64_t bad = 0;
-    for (size_t k = 0; k < n; k++) {
-        uint64_t u;
-        memcpy(&u, &v[k], sizeof u);
-        bad |= ~u & 0x7ff0000000000000ULL ? 0 : 1;
+    const uint64_t E = 0x7ff0000000000000ULL, one = 0x0010000000000000ULL;
+    uint64_t b0 = 0, b1 = 0, b2 = 0, b3 = 0;
+    size_t k = 0;
+    for (; k + 4 <= n; k += 4) {
+        uint64_t u0, u1, u2, u3;
+        memcpy(&u0, &v[k], 8);
+        memcpy(&u1, &v[k + 1], 8);
+        memcpy(&u2, &v[k + 2], 8);
+        memcpy(&u3, &v[k + 3], 8);
+        b0 |= (u0 & E) + one;
+        b1 |= (u1 & E) + one;
+        b2 |= (u2 & E) + one;
+        b3 |= (u3 & E) + one;
     }
-    return bad != 0;
+    for (; k < n; k++) {
+        uint64_t u;
+        memcpy(&u, &v[k], 8);
+        b0 |= (u & E) + one;
+    }
+    return ((b0 | b1 | b2 | b3) >> 63) != 0;
 }
 
 /* Read every frame of sf into b (interleaved), growing b's buffer with the data actually read:
- * a header is never trusted with an allocation. */
+ * a header is trusted with an allocation only as far as the file's size (file_bytes, 0 unknown)
+ * makes it plausible. */
 static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, size_t max_frames,
-                            ema_recbuf *b, ema_error *err)
+                            size_t file_bytes, ema_recbuf *b, ema_error *err)
 {
     b->n_frames = 0;
     if (info->channels < 1 || info->channels > 1024)
@@ -48,8 +81,16 @@ static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, 
     size_t nch = (size_t)info->channels;
     /* at least 64 Ki samples whatever the channel count the header claims */
     size_t cap = b->cap / nch, n = 0;
-    if (cap < 64 || cap < 65536 / nch) {
+    /* the declared length, when at most 8 samples per byte of the file (compressed formats
+     * included), sizes the buffer at once instead of by doubling */
+    size_t declared = info->frames > 0 && (uint64_t)info->frames < (uint64_t)max_frames &&
+                              (uint64_t)info->frames * nch / 8 <= (uint64_t)file_bytes
+                          ? (size_t)info->frames + 1
+                          : 0;
+    if (cap < 64 || cap < 65536 / nch || cap < declared) {
         cap = 65536 / nch < 64 ? 64 : 65536 / nch;
+        if (cap < declared)
+            cap = declared;
         if (cap > max_frames)
             cap = max_frames;
         double *t = realloc(b->data, cap * nch * sizeof *t);
@@ -57,9 +98,16 @@ static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, 
             return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
         b->data = t;
         b->cap = cap * nch;
+        ema_prefault(b->data, b->cap * sizeof *b->data);
     }
     if (cap > max_frames)
         cap = max_frames;
+    /* The header's frame count only sizes the requests (libsndfile zeroes whatever part of a
+     * request lies past the end of the file): exactly that many, then one frame to find the end;
+     * when it is wrong, chunks of 4096 frames. */
+    size_t hint = info->frames > 0 && (uint64_t)info->frames < (uint64_t)max_frames
+                      ? (size_t)info->frames
+                      : 0;
     for (;;) {
         if (n == cap) {
             if (cap >= max_frames)
@@ -73,7 +121,10 @@ static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, 
             b->cap = ncap * nch;
             cap = ncap;
         }
-        sf_count_t got = sf_readf_double(sf, b->data + n * nch, (sf_count_t)(cap - n));
+        size_t want = hint == 0 ? 4096 : n < hint ? hint - n : n == hint ? 1 : 4096;
+        if (want > cap - n)
+            want = cap - n;
+        sf_count_t got = sf_readf_double(sf, b->data + n * nch, (sf_count_t)want);
         if (got <= 0)
             break;
         n += (size_t)got;
@@ -132,6 +183,13 @@ static ema_status open_file(const char *path, SF_INFO *info, SNDFILE **out, ema_
     return EMA_OK;
 }
 
+/* Size of an open file in bytes (0 if unknown). */
+static size_t file_size(const char *path)
+{
+    struct stat sb;
+    return stat(path, &sb) == 0 && sb.st_size > 0 ? (size_t)sb.st_size : 0;
+}
+
 ema_status ema_recbuf_read(ema_recbuf *b, const char *path, size_t max_frames, ema_error *err)
 {
     SF_INFO info;
@@ -139,18 +197,18 @@ ema_status ema_recbuf_read(ema_recbuf *b, const char *path, size_t max_frames, e
     ema_status st0 = open_file(path, &info, &sf, err);
     if (st0)
         return st0;
-    ema_status st = read_into(sf, &info, path, max_frames, b, err);
+    ema_status st = read_into(sf, &info, path, max_frames, file_size(path), b, err);
     sf_close(sf);
     return st;
 }
 
 /* A recording (deinterleaved) from what read_into read. */
 static ema_status read_all(SNDFILE *sf, const SF_INFO *info, const char *name, size_t max_frames,
-                           ema_recording **out, ema_error *err)
+                           size_t file_bytes, ema_recording **out, ema_error *err)
 {
     ema_recbuf b;
     memset(&b, 0, sizeof b);
-    ema_status st = read_into(sf, info, name, max_frames, &b, err);
+    ema_status st = read_into(sf, info, name, max_frames, file_bytes, &b, err);
     if (st) {
         ema_recbuf_free(&b);
         return st;
@@ -187,7 +245,7 @@ ema_status ema_recording_read(const char *path, size_t max_frames, ema_recording
     ema_status st0 = open_file(path, &info, &sf, err);
     if (st0)
         return st0;
-    ema_status st = read_all(sf, &info, path, max_frames, out, err);
+    ema_status st = read_all(sf, &info, path, max_frames, file_size(path), out, err);
     sf_close(sf);
     return st;
 }
@@ -249,7 +307,7 @@ ema_status ema_recording_read_memory(const void *buf, size_t len, const char *na
         return ema_fail(err, EMA_EFORMAT, "%s: not a readable sound file: %s", name,
                         sf_strerror(NULL));
     sf_command(sf, SFC_SET_NORM_DOUBLE, NULL, SF_TRUE);
-    ema_status st = read_all(sf, &info, name, max_frames, out, err);
+    ema_status st = read_all(sf, &info, name, max_frames, len, out, err);
     sf_close(sf);
     return st;
 }
