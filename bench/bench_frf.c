@@ -8,7 +8,10 @@
  * as 24-bit FLAC, with no processing block (every setting at its default; EMA_BENCH_PROCESSING
  * set to a JSON object makes it the campaign's processing block). Each configuration runs in a
  * child process, best of 5; the load average of the machine is printed with it. EMA_BENCH_KEEP
- * keeps the campaigns. */
+ * keeps the campaigns. For instruction counts (valgrind --tool=callgrind), EMA_BENCH_PROFILE=DIR
+ * runs the stage (EMA_BENCH_WHAT=stage, the default), the run without writing the UFF (=run),
+ * or the floor (=floor, after a run that lists the blocks) once on the kept float WAV campaign in
+ * DIR, in this process, with one thread. */
 #include <complex.h>
 #include <math.h>
 #include <pthread.h>
@@ -137,6 +140,7 @@ typedef struct {
     size_t rec[N_REC * 64], start[N_REC * 64], lead[N_REC * 64];
 } block_list;
 
+/* binary: 0 ASCII UFF, 1 58b, -1 no output written */
 static int stage(const char *dir, int threads, int binary, block_list *bl, result *res)
 {
     char camp[512], out[512];
@@ -155,7 +159,7 @@ static int stage(const char *dir, int threads, int binary, block_list *bl, resul
         return -1;
     }
     double t1 = now_s();
-    if (ema_uff_write_frf_set(out, set, binary, &err)) {
+    if (binary >= 0 && ema_uff_write_frf_set(out, set, binary, &err)) {
         fprintf(stderr, "bench_frf: %s\n", err.detail);
         return -1;
     }
@@ -198,6 +202,7 @@ typedef struct {
     atomic_int next;
     double sink;
     pthread_mutex_t lock;
+    fftw_plan plan;          /* one r2c plan of the block length, shared as the stage shares it */
 } floor_ctx;
 
 static void *floor_worker(void *arg)
@@ -207,9 +212,6 @@ static void *floor_worker(void *arg)
     double *buf = NULL;
     double *in = fftw_alloc_real(L);
     fftw_complex *out = fftw_alloc_complex(L / 2 + 1);
-    ema_fftw_lock();
-    fftw_plan plan = fftw_plan_dft_r2c_1d((int)L, in, out, FFTW_ESTIMATE);
-    ema_fftw_unlock();
     double sink = 0;
     for (;;) {
         int i = atomic_fetch_add(&x->next, 1);
@@ -243,14 +245,11 @@ static void *floor_worker(void *arg)
                     in[k] = 0;
                 for (size_t k = lz; k < L; k++)
                     in[k] = s + k - lz < n ? buf[(s + k - lz) * nch + c] : 0.0;
-                fftw_execute(plan);
+                fftw_execute_dft_r2c(x->plan, in, out);
                 sink += creal(out[L / 4]);
             }
         }
     }
-    ema_fftw_lock();
-    fftw_destroy_plan(plan);
-    ema_fftw_unlock();
     fftw_free(in);
     fftw_free(out);
     free(buf);
@@ -263,8 +262,13 @@ static void *floor_worker(void *arg)
 static int floor_run(const char *dir, const char *ext, int threads, const block_list *bl,
                      result *res)
 {
-    floor_ctx x = {dir, ext, bl, 0, 0.0, PTHREAD_MUTEX_INITIALIZER};
+    floor_ctx x = {dir, ext, bl, 0, 0.0, PTHREAD_MUTEX_INITIALIZER, NULL};
     double t0 = now_s();
+    double *in = fftw_alloc_real(bl->block_len);
+    fftw_complex *out = fftw_alloc_complex(bl->block_len / 2 + 1);
+    x.plan = fftw_plan_dft_r2c_1d((int)bl->block_len, in, out, FFTW_ESTIMATE);
+    fftw_free(in);
+    fftw_free(out);
     pthread_t th[8];
     for (int t = 1; t < threads; t++)
         pthread_create(&th[t], NULL, floor_worker, &x);
@@ -273,6 +277,7 @@ static int floor_run(const char *dir, const char *ext, int threads, const block_
         pthread_join(th[t], NULL);
     res->wall_s = now_s() - t0;
     res->run_s = res->wall_s;
+    fftw_destroy_plan(x.plan);
     return isfinite(x.sink) ? 0 : -1;
 }
 
@@ -308,17 +313,23 @@ static int measure(const char *dir, const char *ext, int threads, int what, bloc
     return 0;
 }
 
+/* Best of reps: the shortest wall time (with its figures) and, separately, the least CPU time
+ * (user + system of the child: on a machine shared with other work it varies less). */
 static int best_of(int reps, const char *dir, const char *ext, int threads, int what,
                    block_list *bl, result *best)
 {
     best->wall_s = 1e30;
+    double cpu = 1e30;
     for (int r = 0; r < reps; r++) {
         result x;
         if (measure(dir, ext, threads, what, bl, &x) != 0)
             return -1;
         if (x.wall_s < best->wall_s)
             *best = x;
+        if (x.cpu_s < cpu)
+            cpu = x.cpu_s;
     }
+    best->cpu_s = cpu;
     return 0;
 }
 
@@ -328,8 +339,27 @@ static double loadavg(void)
     return getloadavg(l, 1) == 1 ? l[0] : NAN;
 }
 
+/* One run in this process, for a profiler. */
+static int profile(const char *dir)
+{
+    const char *what = getenv("EMA_BENCH_WHAT");
+    block_list *bl = calloc(1, sizeof *bl);
+    result r;
+    int floor_only = what && strcmp(what, "floor") == 0;
+    if (!bl || stage(dir, 1, floor_only || (what && strcmp(what, "run") == 0) ? -1 : 0, bl, &r))
+        return 1;
+    if (floor_only) {
+        result f;
+        floor_run(dir, "wav", 1, bl, &f);
+    }
+    free(bl);
+    return 0;
+}
+
 int main(void)
 {
+    if (getenv("EMA_BENCH_PROFILE"))
+        return profile(getenv("EMA_BENCH_PROFILE"));
     char dirf[] = "/tmp/ema-bench-frf-XXXXXX", dirw[] = "/tmp/ema-bench-frfw-XXXXXX";
     if (!mkdtemp(dirf) || !mkdtemp(dirw))
         return 1;
@@ -341,8 +371,8 @@ int main(void)
            "processing block; %ld cores, load average %.2f\n",
            N_REC, N_HITS, HIT_PERIOD_S, N_CH, FS_HZ, ncpu, loadavg());
     printf("stage = campaign read + ema_frf_run + UFF written; floor = libsndfile reads every "
-           "sample (sf_readf_double) + one r2c FFT per block and channel with the stage's plan "
-           "size; best of 5\n");
+           "sample (sf_readf_double) + one r2c FFT per block and channel, one FFTW_ESTIMATE plan "
+           "of the stage's block length made and shared as the stage does; best of 5\n");
     int rc = 0;
     for (int variant = 0; variant < 2 && !rc; variant++) {
         const char *d = variant ? dirf : dirw, *ext = variant ? "flac" : "wav";
@@ -363,12 +393,14 @@ int main(void)
                 rc = 1;
                 break;
             }
-            printf("  %d thread%s: stage %.1f ms (ema_frf_run %.1f ms, ASCII UFF %.1f ms; with "
-                   "58b %.1f ms), floor %.1f ms, ratio %.2f (58b: %.2f); CPU %.1f ms, %.1f M "
+            printf("  %d thread%s: wall: stage %.1f ms (ema_frf_run %.1f ms, ASCII UFF %.1f ms; "
+                   "with 58b %.1f ms), floor %.1f ms, ratio %.2f (58b %.2f); CPU (user + system): "
+                   "stage %.1f ms (58b %.1f), floor %.1f ms, ratio %.2f (58b %.2f); %.1f M "
                    "samples/s, peak memory %.1f MiB; load %.2f\n",
                    threads, threads > 1 ? "s" : " ", 1e3 * st.wall_s, 1e3 * st.run_s,
                    1e3 * (st.wall_s - st.run_s), 1e3 * sb.wall_s, 1e3 * fl.wall_s,
-                   st.wall_s / fl.wall_s, sb.wall_s / fl.wall_s, 1e3 * st.cpu_s,
+                   st.wall_s / fl.wall_s, sb.wall_s / fl.wall_s, 1e3 * st.cpu_s, 1e3 * sb.cpu_s,
+                   1e3 * fl.cpu_s, st.cpu_s / fl.cpu_s, sb.cpu_s / fl.cpu_s,
                    1e-6 * st.n_samples / st.wall_s, (double)st.maxrss_kb / 1024.0, loadavg());
         }
         free(bl);

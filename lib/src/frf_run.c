@@ -83,6 +83,12 @@ typedef struct {
     fftw_complex *spec;          /* n_half */
     fftw_complex *F;             /* n_half: force spectrum of the current hit */
     size_t *filled;              /* per block: frames from the start that may be non-zero */
+    /* the sums of the recording being processed (small enough to stay in cache over its hits;
+     * the first accepted hit sets them): nl lines, then nl x nr */
+    double *gff;
+    double complex *gxf;
+    double *gxx;
+    size_t count;
 } worker_ws;
 
 void ema_frf_report_free(ema_frf_report *r)
@@ -154,6 +160,9 @@ static void worker_free(worker_ws *w, size_t nr)
     fftw_free(w->spec);
     fftw_free(w->F);
     free(w->filled);
+    free(w->gff);
+    free(w->gxf);
+    free(w->gxx);
     ema_recbuf_free(&w->rb);
     memset(w, 0, sizeof *w);
 }
@@ -166,7 +175,11 @@ static ema_status worker_blocks(run_ctx *x, worker_ws *w, ema_error *err)
     w->filled = ema_calloc(nr + 1, sizeof *w->filled);
     w->spec = fftw_alloc_complex(x->n_half);
     w->F = fftw_alloc_complex(x->n_half);
-    int ok = w->tb && w->filled && w->spec && w->F;
+    size_t nh = x->n_half;
+    w->gff = malloc(nh * sizeof *w->gff);
+    w->gxf = nr <= SIZE_MAX / (nh * sizeof *w->gxf) ? malloc(nh * nr * sizeof *w->gxf) : NULL;
+    w->gxx = nr <= SIZE_MAX / (nh * sizeof *w->gxx) ? malloc(nh * nr * sizeof *w->gxx) : NULL;
+    int ok = w->tb && w->filled && w->spec && w->F && w->gff && w->gxf && w->gxx;
     for (size_t j = 0; ok && j <= nr; j++) {
         w->tb[j] = fftw_alloc_real(L);
         if (!w->tb[j])
@@ -276,6 +289,51 @@ typedef struct {
     size_t group;          /* the excitation node's index */
 } block_info;
 
+/* One channel's block: t[k] = (q[(k - lz) st] - m) s (we[k]), k in [lz, end); the largest raw
+ * magnitude with how many samples have exactly it, and the largest |t[k]|. Two frames per turn,
+ * each with its own extremes, merged at the end. */
+static void copy_channel(const double *restrict q, size_t st, double *restrict t, size_t lz,
+                         size_t end, double m, double s, const double *restrict we,
+                         double *xmax_out, size_t *ties_out, double *peak_out)
+{
+    double x0 = 0, x1 = 0, p0 = 0, p1 = 0;
+    size_t n0 = 0, n1 = 0, k = lz;
+    for (; k + 2 <= end; k += 2, q += 2 * st) {
+        double r0 = q[0], r1 = q[st], a0 = fabs(r0), a1 = fabs(r1);
+        if (a0 >= x0) {
+            n0 = a0 > x0 ? 1 : n0 + 1;
+            x0 = a0;
+        }
+        if (a1 >= x1) {
+            n1 = a1 > x1 ? 1 : n1 + 1;
+            x1 = a1;
+        }
+        double v0 = (r0 - m) * s, v1 = (r1 - m) * s;
+        if (we)
+            v0 *= we[k], v1 *= we[k + 1];
+        t[k] = v0;
+        t[k + 1] = v1;
+        double b0 = fabs(v0), b1 = fabs(v1);
+        p0 = b0 > p0 ? b0 : p0;
+        p1 = b1 > p1 ? b1 : p1;
+    }
+    if (k < end) {
+        double r0 = q[0], a0 = fabs(r0), v0 = (r0 - m) * s;
+        if (a0 >= x0) {
+            n0 = a0 > x0 ? 1 : n0 + 1;
+            x0 = a0;
+        }
+        if (we)
+            v0 *= we[k];
+        t[k] = v0;
+        double b0 = fabs(v0);
+        p0 = b0 > p0 ? b0 : p0;
+    }
+    *xmax_out = x0 > x1 ? x0 : x1;
+    *ties_out = x0 > x1 ? n0 : x1 > x0 ? n1 : n0 + n1;
+    *peak_out = p0 > p1 ? p0 : p1;
+}
+
 /* One hit: every channel's block made in one pass (offsets removed, scaled, windowed) that also
  * gathers what the checks need (largest raw magnitude and its ties, the peak, the tail); then the
  * checks in the order of ema_hit_check_block and the spectral checks; if accepted, one FFT per
@@ -322,31 +380,7 @@ static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, con
         memset(t, 0, lz * sizeof *t);
         double peak = 0, xmax = 0, s2 = 0;
         size_t ties = 0;
-        /* two copies of the loop, with and without the exponential window */
-        const double *restrict q = r;
-        if (we) {
-            for (size_t k = lz; k < end; k++, q += nch) {
-                double raw = *q, a = fabs(raw);
-                if (a >= xmax) {
-                    ties = a > xmax ? 1 : ties + 1;
-                    xmax = a;
-                }
-                double v = (raw - m) * s * we[k], av = fabs(v);
-                t[k] = v;
-                peak = av > peak ? av : peak;
-            }
-        } else {
-            for (size_t k = lz; k < end; k++, q += nch) {
-                double raw = *q, a = fabs(raw);
-                if (a >= xmax) {
-                    ties = a > xmax ? 1 : ties + 1;
-                    xmax = a;
-                }
-                double v = (raw - m) * s, av = fabs(v);
-                t[k] = v;
-                peak = av > peak ? av : peak;
-            }
-        }
+        copy_channel(r, nch, t, lz, end, m, s, we, &xmax, &ties, &peak);
         for (size_t k = t0; k < end; k++)
             s2 += t[k] * t[k];
         if (end < w->filled[1 + j])
@@ -440,16 +474,21 @@ static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, con
             return 0;
         }
     }
-    /* accepted: spectra and sums in real arithmetic (the common factor dt of every spectrum
-     * cancels in every estimator and in the coherence, so it is left out), added under the
-     * node's lock (two recordings of one node may be processed at once) */
-    node_sums *ns = &x->node[bi->group];
+    /* accepted: spectra and the recording's sums in real arithmetic (the common factor dt of
+     * every spectrum cancels in every estimator and in the coherence, so it is left out); the
+     * first accepted hit of the recording sets them */
+    int first = w->count == 0;
     const double *restrict F = (const double *)w->F;
+    double *restrict gff = w->gff;
+    if (first)
+        for (size_t k = 0; k < nl; k++)
+            gff[k] = F[2 * k] * F[2 * k] + F[2 * k + 1] * F[2 * k + 1];
+    else
+        for (size_t k = 0; k < nl; k++)
+            gff[k] += F[2 * k] * F[2 * k] + F[2 * k + 1] * F[2 * k + 1];
     for (size_t j = 0; j < nr; j++) {
         fftw_execute_dft_r2c(x->plan, w->tb[1 + j], w->spec);
-        size_t col = bi->group * nr + j;
-        double *restrict gxf = (double *)(x->acc->h + col * nl);
-        double *restrict gxx = x->acc->coherence + col * nl;
+        double *restrict gxf = (double *)(w->gxf + j * nl), *restrict gxx = w->gxx + j * nl;
         double *restrict X = (double *)w->spec;
         const double *restrict df = (const double *)x->dfac[j];
         if (df)
@@ -458,21 +497,22 @@ static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, con
                 X[2 * k] = xr * dr - xi * di;
                 X[2 * k + 1] = xr * di + xi * dr;
             }
-        pthread_mutex_lock(&ns->lock);
-        if (j == 0) {
-            double *restrict gff = ns->gff;
-            for (size_t k = 0; k < nl; k++)
-                gff[k] += F[2 * k] * F[2 * k] + F[2 * k + 1] * F[2 * k + 1];
-            ns->count++;
-        }
-        for (size_t k = 0; k < nl; k++) {
-            double xr = X[2 * k], xi = X[2 * k + 1], fr = F[2 * k], fi = F[2 * k + 1];
-            gxf[2 * k] += xr * fr + xi * fi;
-            gxf[2 * k + 1] += xi * fr - xr * fi;
-            gxx[k] += xr * xr + xi * xi;
-        }
-        pthread_mutex_unlock(&ns->lock);
+        if (first)
+            for (size_t k = 0; k < nl; k++) {
+                double xr = X[2 * k], xi = X[2 * k + 1], fr = F[2 * k], fi = F[2 * k + 1];
+                gxf[2 * k] = xr * fr + xi * fi;
+                gxf[2 * k + 1] = xi * fr - xr * fi;
+                gxx[k] = xr * xr + xi * xi;
+            }
+        else
+            for (size_t k = 0; k < nl; k++) {
+                double xr = X[2 * k], xi = X[2 * k + 1], fr = F[2 * k], fi = F[2 * k + 1];
+                gxf[2 * k] += xr * fr + xi * fi;
+                gxf[2 * k + 1] += xi * fr - xr * fi;
+                gxx[k] += xr * xr + xi * xi;
+            }
     }
+    w->count++;
     return 1;
 }
 
@@ -544,6 +584,38 @@ static size_t block_span(const run_ctx *x, ema_hit *hits, size_t h, size_t nh, s
     return span;
 }
 
+/* Add a recording's sums (w) to its node's, in the output set's arrays; a node's first recording
+ * is copied (the arrays are not read), under the node's lock (two recordings of one node may be
+ * processed at once). */
+static void merge_recording(run_ctx *x, const worker_ws *w, size_t g)
+{
+    size_t nl = x->nl, nr = x->nr;
+    node_sums *ns = &x->node[g];
+    pthread_mutex_lock(&ns->lock);
+    int first = ns->count == 0;
+    if (first)
+        memcpy(ns->gff, w->gff, nl * sizeof *ns->gff);
+    else
+        for (size_t k = 0; k < nl; k++)
+            ns->gff[k] += w->gff[k];
+    for (size_t j = 0; j < nr; j++) {
+        size_t col = g * nr + j;
+        double complex *h = x->acc->h + col * nl;
+        double *c = x->acc->coherence + col * nl;
+        const double complex *a = w->gxf + j * nl;
+        const double *b = w->gxx + j * nl;
+        if (first) {
+            memcpy(h, a, nl * sizeof *h);
+            memcpy(c, b, nl * sizeof *c);
+        } else {
+            for (size_t k = 0; k < nl; k++)
+                h[k] += a[k], c[k] += b[k];
+        }
+    }
+    ns->count += w->count;
+    pthread_mutex_unlock(&ns->lock);
+}
+
 /* Find and check the hits of the recording in w->rb, estimate, add to its node's sums. */
 static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_error *err)
 {
@@ -565,6 +637,7 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
     size_t nh = n_found < MAX_HITS ? n_found : MAX_HITS;
     rep->n_found = n_found;
     size_t accepted = 0;
+    w->count = 0;
     double rest[MAX_HITS * 64], *restp = rest, noise[64], *noisep = noise;
     if (x->nr > 64) {
         restp = ema_calloc(MAX_HITS * x->nr, sizeof *restp);
@@ -608,6 +681,7 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
         return ema_fail(err, EMA_ENODATA, "%s: no accepted hit (%zu found: %s)", rs->file,
                         n_found, why);
     }
+    merge_recording(x, w, x->rec_group[i]);
     return EMA_OK;
 }
 
@@ -989,7 +1063,7 @@ static size_t provisional_lines(const run_ctx *x, worker_ws *w)
     return keep;
 }
 
-/* The sums of every excitation node, for x->nl lines: zeroed (calloc), so every hit adds. */
+/* The sums of every excitation node, for x->nl lines (the first recording of a node sets them). */
 static ema_status alloc_sums(run_ctx *x, ema_error *err)
 {
     ema_status st = ema_frf_set_alloc(&x->acc, x->nl, x->n_groups * x->nr, 1, err);
