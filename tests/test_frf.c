@@ -724,6 +724,22 @@ static void halfsine_campaign_defaults_from_data(void **state)
     assert_close(set->f0_hz, 0.0, 0, 0);
     assert_close(rep->band_drop_hz, rep->band_hi_hz + df, 1e-9, 0);
     assert_true(rep->band_edge_db >= -20.0 && rep->band_edge_db < -19.5);
+    /* the rule is recorded in the set, and in ID line 3 of every FRF of the UFF file */
+    assert_close(set->band_drop_db, 20.0, 0, 0);
+    char uff[700];
+    snprintf(uff, sizeof uff, "%s/halfsine.uff", tmpdir);
+    assert_int_equal(ema_uff_write_frf_set(uff, set, 0, &err), EMA_OK);
+    FILE *fu = fopen(uff, "r");
+    assert_non_null(fu);
+    char line[256];
+    int n_id = 0, n_frf = 0;
+    while (fgets(line, sizeof line, fu)) {
+        n_id += strcmp(line, "ema band_drop_db=2.0000000000000000e+01\n") == 0;
+        n_frf += strncmp(line, "accelerance node", 16) == 0;
+    }
+    fclose(fu);
+    assert_int_equal(n_frf, 1);
+    assert_int_equal(n_id, n_frf);
     /* no exponential window: the modes decay in the block */
     assert_true(rep->exp_window_from_data);
     assert_close(rep->exp_tau_s, 0.0, 0, 0);

@@ -158,6 +158,7 @@ static void known_resonances_and_coherence(void **state)
     assert_int_equal(set->n_frf, 1);
     assert_close(set->df_hz, 1.0, 1e-12, 0);
     assert_close(set->f0_hz, 100.0, 1e-12, 0);
+    assert_close(set->band_drop_db, 0.0, 0, 0); /* the band was given */
     for (int k = 0; k < 5; k++) {
         assert_int_equal(rep->recordings[k].n_found, 1);
         assert_int_equal(rep->recordings[k].n_accepted, 1);
@@ -303,6 +304,7 @@ static void defaults_from_the_data(void **state)
     print_message("# band 0-%g Hz from the data (%.2f dB at its edge); the reference spectrum is "
                   "20 dB down at %d Hz\n", rep->band_hi_hz, rep->band_edge_db, cross);
     assert_true(rep->band_from_data);
+    assert_close(set->band_drop_db, 20.0, 0, 0);
     assert_close(rep->band_hi_hz, cross - 1, 0.005, 0);
     assert_true(rep->band_hi_hz > 1.3 / 0.2e-3 && rep->band_hi_hz < 1.3 / 0.16e-3);
     assert_close(ema_frf_set_freq(set, set->n_freq - 1), rep->band_hi_hz, 0, 1e-9);

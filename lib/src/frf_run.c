@@ -1185,6 +1185,7 @@ static ema_status make_set(run_ctx *x, ema_estimator which, size_t k_lo, size_t 
     set->df_hz = df;
     set->type = c->frf_type;
     set->exp_window_tau_s = x->tau;
+    set->band_drop_db = x->report->band_from_data ? x->p->pulse_drop_db : 0.0;
     for (size_t g = 0; g < x->n_groups; g++) {
         const ema_point *ep = ema_campaign_point(c, x->group_node[g]);
         for (size_t j = 0; j < nr; j++) {

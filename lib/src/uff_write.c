@@ -340,7 +340,11 @@ ema_status ema_uff_write_frf_set(const char *path, const ema_frf_set *set, int b
                          r.ref_dir);
                 snprintf(r.id[3], sizeof r.id[3], "ema exp_window_tau_s=%.16e",
                          set->exp_window_tau_s);
+                if (set->band_drop_db > 0)
+                    snprintf(r.id[2], sizeof r.id[2], "ema band_drop_db=%.16e",
+                             set->band_drop_db);
             } else {
+                r.id[2][0] = '\0';
                 r.function_type = EMA_UFF_FN_COHERENCE;
                 r.ordinate_type = EMA_UFF_REAL_DOUBLE;
                 r.y = set->coherence + i * set->n_freq;

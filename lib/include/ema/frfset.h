@@ -39,6 +39,9 @@ typedef struct ema_frf_set {
     ema_point *points;        /* geometry of the nodes, if known (from a campaign); may be NULL */
     char warning[400];        /* what the file reader tolerated, for the tools to say once (a
                                  58b byte count that disagreed with record 7, ...); "" if none */
+    double band_drop_db;      /* > 0 when the band was chosen from the data: it ends at the last
+                                 line where the averaged force spectrum is within this many dB of
+                                 its 0 Hz level (written to the UFF as an ID line); 0 otherwise */
 } ema_frf_set;
 
 /* Allocate a set with zeroed arrays (coherence too when with_coherence is non-zero).
