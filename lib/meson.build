@@ -2,7 +2,8 @@
 # error, not a silently missing feature.
 lib_sources = files(
   'src/status.c', 'src/util.c', 'src/json.c',
-  'src/campaign.c', 'src/recording.c', 'src/hits.c', 'src/window.c', 'src/frf.c', 'src/frfset.c',
+  'src/campaign.c', 'src/recording.c', 'src/hits.c', 'src/window.c', 'src/frf.c', 'src/frf_run.c',
+  'src/frfset.c',
   'src/uff.c', 'src/uff_write.c',
   'src/modes.c', 'src/lsce.c', 'src/lsfd.c', 'src/stab.c', 'src/plscf.c', 'src/wavenumber.c',
   'src/synth.c', 'src/mac.c',
