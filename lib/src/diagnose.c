@@ -426,8 +426,9 @@ static void write_evidence(ema_diagnose_result *r)
             ADD("In the baseline %s ends at a bound of its box (%.4g %s): not identified. ",
                 par_name(base, j), base->value[j], ema_tire_fit_param_unit(base->free_id[j]));
     if (r->n_left_out)
-        ADD("%zu mode(s) left out: classified into a folded wavenumber that the model puts outside "
-            "the band they were identified in. ", r->n_left_out);
+        ADD("%zu mode(s) left out: classified three times into one family and n (twice for "
+            "n = 0), or into a folded wavenumber that the model puts outside the band they were "
+            "identified in. ", r->n_left_out);
     if (r->n_split)
         ADD("%zu doublet(s) are measured split, the most the %s n = %d (%.2f %%%s). ", r->n_split,
             "pair of", r->split_n, r->split_pct,
@@ -725,6 +726,28 @@ ema_status ema_diagnose_run(const ema_tire_measured *meas, const ema_diagnose_fr
         if (USABLE(&meas->modes[i]))
             r->modes[m++] = meas->modes[i];
 #undef USABLE
+    /* a (family, n) listed three times, or n = 0 listed twice, is not a doublet: those
+     * classifications contradict one another (weak shapes of aliased poles whose family came out
+     * wrong), and every one of them leaves */
+    {
+        size_t kept = 0;
+        for (size_t i = 0; i < m; i++) {
+            int count = 0;
+            for (size_t j = 0; j < m; j++)
+                count += r->modes[j].family == r->modes[i].family && r->modes[j].n == r->modes[i].n;
+            if (count >= 3 || (count >= 2 && r->modes[i].n == 0))
+                r->n_left_out++;
+            else
+                r->modes[kept++] = r->modes[i];
+        }
+        m = r->n_modes = kept;
+        if (m < NB + 3) {
+            st = ema_fail(err, EMA_ENODATA, "%zu usable measured modes: expected at least %d (a "
+                          "(family, n) classified three times, or n = 0 twice, is left out)", m,
+                          NB + 3);
+            goto done;
+        }
+    }
     /* each mode's identification uncertainty (relative): stated, else the default, raised for a
      * mode whose resonance the identification band cuts (within two half-power half-widths of
      * an edge: the pole is fitted to one flank) */

@@ -7,10 +7,12 @@
 # - tests/gen/ringgen (an independent generator of the continuous tire, written without libema):
 #   the paper's model with other masses and stiffnesses (m_s / m_t = 0.66 against the start's
 #   0.40), without circumferential sidewall coupling (baseline) or with it (G_s = 4.6e4 N),
-#   2-4 % non-proportional damping, float WAV, several seeds and SNRs;
+#   2-4 % non-proportional damping, float WAV, no processing block, several seeds and SNRs;
 # - `ema simulate` with the same masses on 1020 segments (510 for the non-symmetric
-#   nonuniformity, which takes the dense path), 35-55 dB, one hit per point, its processing block
-#   without the exponential window, each of the other effects (the distributed sidewall mass on a
+#   nonuniformity, which takes the dense path), 35-55 dB, one hit per point, simulate's
+#   processing block without its exponential window (its band, 20-320 Hz, kept: the extensions'
+#   other modes, such as the sidewall chain's internal ones, lie above it and belong to neither
+#   family), each of the other effects (the distributed sidewall mass on a
 #   heavy sidewall, m_s = 25 kg/m: on the lighter one a lumped mass of half the weight stands in
 #   for it within 0.1 %, docs/diagnosis.md).
 # Every campaign has 34 tread points: same-direction n = 12..34 alias onto one another near the
@@ -99,7 +101,7 @@ ringgen_case() {
     if [ -n "${CASES:-}" ] && [[ ",$CASES," != *",$name,"* ]]; then return; fi
     mkdir -p "$d"
     if ! { "$gen" campaign -o "$d/camp" --ms $MS --k1 $K1 --k2 $K2 --ei $EI --tension $T \
-               --seed "$seed" --snr-db "$snr" --band 20:320 "$@" && chain "$d"; } >"$d/log" 2>&1; then
+               --seed "$seed" --snr-db "$snr" "$@" && chain "$d"; } >"$d/log" 2>&1; then
         not_ok "$name: chain ringgen -> frf -> modes -> diagnose" "$(tail -3 "$d/log")"
         return
     fi

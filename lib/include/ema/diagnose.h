@@ -132,8 +132,10 @@ typedef struct ema_diagnose_result {
     int *member;               /* per mode: 0 the only one of its (family, n), 1 the lower and
                                   2 the upper of a split pair */
     size_t n_split;            /* measured split doublets */
-    size_t n_left_out;         /* modes left out: a folded wavenumber (n > N_t / 2) that the
-                                  baseline puts outside the band they were identified in */
+    size_t n_left_out;         /* modes left out: a (family, n) listed three times or n = 0
+                                  twice (contradictory classifications), or a folded wavenumber
+                                  (n > N_t / 2) that the baseline puts outside the band they were
+                                  identified in */
     size_t n_candidates;
     ema_diagnose_candidate *cand;   /* cand[0] is the baseline, then by effect id */
     int best;                  /* index into cand: 0 = the baseline explains the data */
