@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "ema/modal.h"
 #include "fftw_private.h"
@@ -48,50 +49,61 @@ static int find_grid(const ema_frf_set *s, grid *g)
     return 1;
 }
 
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 /* Mode vectors of the P poles z (per sample) from the virtual impulse responses y
  * (L samples x nv columns, leading dimension L): least squares y[t] = sum_r c_r z_r^t over the
- * first rows samples, columns scaled to unit norm. vec: P x nv, pole r at r * nv. */
+ * first rows samples, columns scaled to unit norm. vec: P x nv, pole r at r * nv. a, b: rows x P
+ * and rows x nv; work: lwork entries for zgels. */
 static void mode_vectors(const double complex *z, size_t P, const double complex *y, size_t L,
-                         size_t nv, double complex *a, double complex *b, double complex *vec)
+                         size_t nv, double complex *a, double complex *b, double complex *vec,
+                         double complex *work, size_t lwork)
 {
     size_t rows = 4 * P + 16;
     if (rows > L)
         rows = L;
     memset(vec, 0, P * nv * sizeof *vec);
-    if (rows < P)
-        return;
-    double *scale = malloc(P * sizeof *scale);
-    if (!scale)
+    if (rows < P || P == 0)
         return;
     for (size_t r = 0; r < P; r++) {
         double complex zr = z[r], w = 1;
         double nrm = 0;
         for (size_t t = 0; t < rows; t++) {
             a[t + r * rows] = w;
-            nrm += creal(w * conj(w));
+            nrm += creal(w) * creal(w) + cimag(w) * cimag(w);
             w *= zr;
         }
         nrm = sqrt(nrm);
-        scale[r] = nrm > 0 && isfinite(nrm) ? nrm : 1;
+        double sc = nrm > 0 && isfinite(nrm) ? 1.0 / nrm : 1;
         for (size_t t = 0; t < rows; t++)
-            a[t + r * rows] /= scale[r];
+            a[t + r * rows] *= sc;
     }
     for (size_t c = 0; c < nv; c++)
         memcpy(b + c * rows, y + c * L, rows * sizeof *b);
-    lapack_int info = LAPACKE_zgels(LAPACK_COL_MAJOR, 'N', (lapack_int)rows, (lapack_int)P,
-                                    (lapack_int)nv, a, (lapack_int)rows, b, (lapack_int)rows);
+    lapack_int info = LAPACKE_zgels_work(LAPACK_COL_MAJOR, 'N', (lapack_int)rows, (lapack_int)P,
+                                         (lapack_int)nv, a, (lapack_int)rows, b, (lapack_int)rows,
+                                         work, (lapack_int)lwork);
     if (info == 0)
         for (size_t r = 0; r < P; r++)
             for (size_t c = 0; c < nv; c++)
                 vec[r * nv + c] = b[r + c * rows];
-    free(scale);
 }
 
-ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in,
-                          ema_stab_diagram **out, ema_error *err)
+ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *cfg_in,
+                                ema_stab_diagram **out, ema_lsce_timing *tm, ema_error *err)
 {
     ema_modal_config cfg = cfg_in ? *cfg_in : ema_modal_config_default();
+    ema_lsce_timing tmr;
+    memset(&tmr, 0, sizeof tmr);
+    double t0 = now_s(), t1;
     *out = NULL;
+    if (tm)
+        *tm = tmr;
     ema_status st = ema_modal_config_check(&cfg, err);
     if (st)
         return st;
@@ -143,8 +155,10 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
     size_t L = used - skip; /* samples used per impulse response */
 
     double complex *ir = NULL, *G = NULL, *U = NULL, *Y = NULL, *A = NULL, *va = NULL,
-                   *vb = NULL, *vec = NULL, *comp = NULL, *z = NULL, *lam = NULL;
+                   *vb = NULL, *vec = NULL, *comp = NULL, *z = NULL, *lam = NULL, *C = NULL,
+                   *zin = NULL, *vin = NULL, *wr = NULL, *vwork = NULL;
     double *sv = NULL, *superb = NULL;
+    size_t *idx = NULL;
     ema_diag_builder bld = {0};
     lapack_complex_double *tau = NULL;
 
@@ -172,6 +186,7 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
         fftw_destroy_plan(plan);
         ema_fftw_unlock();
     }
+    t1 = now_s(), tmr.ir_s = t1 - t0, t0 = t1;
 
     /* Per response a column of L*m values (reference blocks of L samples); virtual responses by
      * SVD when there are more than max_virtual. */
@@ -213,9 +228,17 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
         Y = G;
         G = NULL;
     }
+    t1 = now_s(), tmr.virtual_s = t1 - t0, t0 = t1;
 
-    /* One least-squares matrix for the highest order: for every virtual response v and sample t
-     * (p_max <= t < L), the row [y_v[t-1]^T ... y_v[t-p]^T | y_v[t]^T] (each y^T is 1 x m). */
+    /* One least-squares matrix for the highest order, predicting backward in time: for every
+     * virtual response v and sample s (0 <= s < L - p_max), the row
+     * [y_v[s+1]^T ... y_v[s+p]^T | y_v[s]^T] (each y^T is 1 x m). The target column is the
+     * same at every order, so the order-p problem is the leading p m columns over these rows;
+     * the samples that are never a target are the last p_max, where a damped response has
+     * decayed into the noise (predicting forward, the first p_max would be lost, and with them
+     * every mode that decays within them). The backward predictor's noise roots lie outside
+     * the unit circle (Kumaresan and Tufts 1982), so they are not taken for physical poles.
+     * docs/modal.md gives the measurements. */
     size_t cols = pmax * m + m, rows = K * (L - pmax);
     if (rows < cols + pmax * m) {
         st = ema_fail(err, EMA_EINVAL,
@@ -231,14 +254,13 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
         goto done;
     }
     for (size_t v = 0; v < K; v++)
-        for (size_t t = pmax; t < L; t++) {
-            size_t row = v * (L - pmax) + (t - pmax);
-            for (size_t q = 0; q < m; q++) {
-                const double complex *yv = Y + v * Lm + q * L;
-                for (size_t j = 1; j <= pmax; j++)
-                    A[row + ((j - 1) * m + q) * rows] = yv[t - j];
-                A[row + (pmax * m + q) * rows] = yv[t];
+        for (size_t q = 0; q < m; q++) {
+            const double complex *yv = Y + v * Lm + q * L;
+            for (size_t j = 1; j <= pmax; j++) {
+                double complex *col = A + v * (L - pmax) + ((j - 1) * m + q) * rows;
+                memcpy(col, yv + j, (L - pmax) * sizeof *col);
             }
+            memcpy(A + v * (L - pmax) + (pmax * m + q) * rows, yv, (L - pmax) * sizeof *A);
         }
     lapack_int info = LAPACKE_zgeqrf(LAPACK_COL_MAJOR, (lapack_int)rows, (lapack_int)cols, A,
                                      (lapack_int)rows, tau);
@@ -246,39 +268,62 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
         st = ema_fail(err, EMA_EINTERNAL, "LSCE: QR failed (info %d)", (int)info);
         goto done;
     }
-    /* Numerical rank of the regressor: orders above it are not computed. */
-    double r00 = cabs(A[0]);
+    /* Numerical rank of the regressor: orders above it are not computed. A column counts when
+     * the part of it that the previous columns do not explain, |R_jj|, is above 1e-12 of its
+     * norm (the norm of column j of R): the later lags hold the later, weaker samples, so a
+     * threshold relative to the first column would stop at orders that the data still carry. */
     size_t rank = 0;
-    while (rank < pmax * m && cabs(A[rank + rank * rows]) > 1e-12 * r00)
+    while (rank < pmax * m) {
+        double nrm = 0;
+        for (size_t i = 0; i <= rank; i++)
+            nrm += creal(A[i + rank * rows] * conj(A[i + rank * rows]));
+        if (!(cabs(A[rank + rank * rows]) > 1e-12 * sqrt(nrm)))
+            break;
         rank++;
+    }
+    t1 = now_s(), tmr.qr_s = t1 - t0, t0 = t1;
 
     size_t Pmax = pmax * m, nv = K * m;
+    size_t vrows = 4 * Pmax + 16 < L ? 4 * Pmax + 16 : L;
     comp = ema_calloc(Pmax * Pmax, sizeof *comp);
     z = ema_calloc(Pmax, sizeof *z);
     lam = ema_calloc(Pmax, sizeof *lam);
     vec = ema_calloc(Pmax * nv, sizeof *vec);
-    size_t vrows = 4 * Pmax + 16 < L ? 4 * Pmax + 16 : L;
     va = ema_calloc(vrows * Pmax, sizeof *va);
     vb = ema_calloc(vrows * nv, sizeof *vb);
-    double complex *C = ema_calloc(Pmax * m, sizeof *C);
-    double complex *zin = ema_calloc(Pmax, sizeof *zin), *vin = ema_calloc(Pmax * nv, sizeof *vin);
-    size_t *idx = ema_calloc(Pmax, sizeof *idx);
+    C = ema_calloc(Pmax * m, sizeof *C);
+    zin = ema_calloc(Pmax, sizeof *zin);
+    vin = ema_calloc(Pmax * nv, sizeof *vin);
+    idx = ema_calloc(Pmax, sizeof *idx);
+    wr = ema_calloc(Pmax, sizeof *wr);
+    /* zgels workspace for the largest mode-vector problem (vrows x Pmax, nv right sides) */
+    size_t vlwork = 0;
+    {
+        double complex q;
+        if (va && vb &&
+            LAPACKE_zgels_work(LAPACK_COL_MAJOR, 'N', (lapack_int)vrows,
+                               (lapack_int)(Pmax < vrows ? Pmax : vrows), (lapack_int)nv, va,
+                               (lapack_int)vrows, vb, (lapack_int)vrows, &q, -1) == 0)
+            vlwork = (size_t)creal(q);
+        size_t mn = vrows < Pmax ? vrows : Pmax;
+        if (vlwork < mn + (mn > nv ? mn : nv))
+            vlwork = mn + (mn > nv ? mn : nv);
+        vwork = ema_calloc(vlwork, sizeof *vwork);
+    }
     const double band_lo = ema_frf_set_freq(set, k0), band_hi = ema_frf_set_freq(set, k0 + N - 1);
-    /* The mode-vector fit reads y_v (reference q) at column v*m+q with stride L: Y's layout. */
-    if (!comp || !z || !lam || !vec || !va || !vb || !C || !zin || !vin || !idx) {
-        free(C), free(zin), free(vin), free(idx);
+    if (!vwork || !comp || !z || !lam || !vec || !va || !vb || !C || !zin || !vin || !idx || !wr) {
         st = ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
         goto done;
     }
-    if ((st = ema_diag_begin(&bld, "lsce", set, &cfg, k0, N, nv, err))) {
-        free(C), free(zin), free(vin), free(idx);
+    /* The mode-vector fit reads y_v (reference q) at column v*m+q with stride L: Y's layout. */
+    if ((st = ema_diag_begin(&bld, "lsce", set, &cfg, k0, N, nv, err)))
         goto done;
-    }
     bld.d->order_max = 0;
     for (size_t p = (size_t)cfg.order_min; p <= pmax; p += (size_t)cfg.order_step) {
         size_t P = p * m;
         if (P > rank)
             break;
+        double tp = now_s();
         /* Coefficients: R[0:P, 0:P] C = (Q^H b)[0:P], b = the last m columns. */
         for (size_t q = 0; q < m; q++)
             for (size_t r = 0; r < P; r++)
@@ -287,7 +332,9 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
                               (lapack_int)rows, C, (lapack_int)P);
         if (info != 0)
             break;
-        /* Block companion matrix: y_t^T = sum_j y_{t-j}^T C_j  ->  first block row C_j^T. */
+        /* y_s^T = sum_j y_{s+j}^T C_j: in reversed time u_r = y_{-r} the forward recursion
+         * u_r^T = sum_j u_{r-j}^T C_j, whose block companion matrix (first block row C_j^T)
+         * has the eigenvalues w = 1/z of the modes z^s. */
         memset(comp, 0, P * P * sizeof *comp);
         for (size_t j = 0; j < p; j++)
             for (size_t a = 0; a < m; a++)
@@ -295,23 +342,35 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
                     comp[a + (j * m + b) * P] = C[(j * m + a) + b * P];
         for (size_t r = m; r < P; r++)
             comp[r + (r - m) * P] = 1;
-        info = LAPACKE_zgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)P, comp, (lapack_int)P, z,
-                             NULL, 1, NULL, 1);
-        if (info != 0) {
-            if (info < 0) {
-                st = ema_fail(err, EMA_EINTERNAL, "LSCE: eigenvalues failed (info %d)", (int)info);
-                free(C), free(zin), free(vin), free(idx);
-                goto done;
-            }
-            continue;
+        info = LAPACKE_zgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)P, comp, (lapack_int)P,
+                             wr, NULL, 1, NULL, 1);
+        if (info < 0) {
+            st = ema_fail(err, EMA_EINTERNAL, "LSCE: eigenvalues failed (info %d)", (int)info);
+            goto done;
         }
+        if (info > 0) /* no convergence: this order is left out */
+            continue;
         for (size_t r = 0; r < P; r++) {
-            double complex zr = z[r];
+            if (!(cabs(wr[r]) > 0)) { /* w = 0: a pole at infinity */
+                z[r] = lam[r] = NAN;
+                continue;
+            }
+            double complex zr = 1.0 / wr[r];
             double ang = carg(zr);
             if (ang < 0)
                 ang += TWO_PI;
+            z[r] = zr;
             lam[r] = log(cabs(zr)) / dt + I * (ang / dt + w_lo);
+            /* A pole whose half-power band (f_d -+ -Re(lambda) / 2 pi) reaches beyond the
+             * band's edge stands for a resonance the band cuts: its estimate is made by the
+             * truncation there (a mode just outside the band appears just inside it), so it
+             * is not a physical pole of the band. */
+            double fd = cimag(lam[r]) / TWO_PI, hw = -creal(lam[r]) / TWO_PI;
+            if (hw > 0 && (fd - hw < band_lo || fd + hw > band_hi))
+                z[r] = lam[r] = NAN;
         }
+        double tv = now_s();
+        tmr.poles_s += tv - tp;
         {
             /* Least-squares amplitudes over the (virtual) FRFs, for the poles inside the band
              * only (the others would leave fewer samples than unknowns at high orders). */
@@ -321,20 +380,23 @@ ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in
                 if (creal(lam[r]) < 0 && fd >= band_lo && fd <= band_hi && isfinite(fd))
                     zin[np] = z[r], idx[np++] = r;
             }
-            mode_vectors(zin, np, Y, L, nv, va, vb, vin);
+            mode_vectors(zin, np, Y, L, nv, va, vb, vin, vwork, vlwork);
             memset(vec, 0, P * nv * sizeof *vec);
             for (size_t r = 0; r < np; r++)
                 memcpy(vec + idx[r] * nv, vin + r * nv, nv * sizeof *vec);
         }
-        if ((st = ema_diag_push_order(&bld, set, &cfg, (int)p, lam, vec, P, err))) {
-            free(C), free(zin), free(vin), free(idx);
+        tmr.vectors_s += now_s() - tv;
+        if ((st = ema_diag_push_order(&bld, set, &cfg, (int)p, lam, vec, P, err)))
             goto done;
-        }
+        tmr.n_orders++;
     }
-    free(C), free(zin), free(vin), free(idx);
     if (bld.d->order_max == 0)
         bld.d->order_max = cfg.order_min;
+    t0 = now_s();
     st = ema_diag_end(&bld, &cfg, out, err);
+    tmr.classify_s = now_s() - t0;
+    if (tm)
+        *tm = tmr;
 
 done:
     if (bld.d)
@@ -343,6 +405,13 @@ done:
         fftw_free(ir);
     free(G), free(U), free(Y), free(A), free(tau), free(sv), free(superb);
     free(comp), free(z), free(lam), free(vec), free(va), free(vb);
+    free(C), free(zin), free(vin), free(idx), free(wr), free(vwork);
     free(g.resp_of), free(g.ref_of);
     return st;
+}
+
+ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg,
+                          ema_stab_diagram **out, ema_error *err)
+{
+    return ema_lsce_poles_timed(set, cfg, out, NULL, err);
 }

@@ -35,6 +35,21 @@ ema_status ema_diag_push_order(ema_diag_builder *b, const ema_frf_set *set,
 ema_status ema_diag_end(ema_diag_builder *b, const ema_modal_config *cfg,
                         ema_stab_diagram **out, ema_error *err);
 
+/* Seconds spent in the stages of one ema_lsce_poles() call (wall clock), for the benchmark. */
+typedef struct ema_lsce_timing {
+    double ir_s;       /* the band's impulse responses (inverse FFT) */
+    double virtual_s;  /* the SVD compression into virtual responses */
+    double qr_s;       /* the least-squares matrix and its QR factorisation */
+    double poles_s;    /* per order: coefficients and the roots (poles) */
+    double vectors_s;  /* per order: mode vectors of the poles in the band */
+    double classify_s; /* stabilization classes over the orders */
+    size_t n_orders;   /* orders computed */
+} ema_lsce_timing;
+
+/* ema_lsce_poles() that also fills tm (may be NULL). */
+ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *cfg,
+                                ema_stab_diagram **out, ema_lsce_timing *tm, ema_error *err);
+
 /* Pole with the exponential-window damping removed (tau_s <= 0: unchanged). */
 static inline double complex ema_modal_unwindow(double complex lam, double tau_s)
 {

@@ -21,7 +21,7 @@ ema_modal_config ema_modal_config_default(void)
     c.order_max = 60;
     c.order_step = 1;
     c.ir_fraction = 0.5;
-    c.ir_skip = 1;
+    c.ir_skip = 6;
     c.max_virtual = 24;
     c.polyreference = 1;
     c.max_damping = 0.25;

@@ -341,7 +341,9 @@ rewrite_data() {
 rewrite_data zero > "$T/zero.uff"
 uff_case "all-zero FRFs" 1 "no physical pole" "$T/zero.uff"
 rewrite_data noise > "$T/noise.uff"
-uff_case "FRFs of pure noise" 1 "no cluster of stable poles" "$T/noise.uff"
+# LSCE's backward predictor puts the roots that fit noise outside the unit circle: unstable, so
+# no physical pole is left
+uff_case "FRFs of pure noise" 1 "no physical pole" "$T/noise.uff"
 
 # ---------------------------------------------------------------- modes files (ema mac)
 # modes_case NAME RC FRAGMENT SED_SCRIPT: ema mac on an edited copy of a predicted mode set.

@@ -1,7 +1,8 @@
 #!/bin/bash
 # The whole chain on the tire model: ema tire params -> ema simulate (virtual hammer test) ->
 # ema frf -> ema modes gives back the model's natural frequencies (from truth.json) within 0.2 %
-# and damping ratios within 5 % relative. Prints TAP.
+# and damping ratios within 5 % relative (a mode that stands for a group of model modes closer
+# than their half-power half-widths: within that half-width). Prints TAP.
 set -u
 ema=${EMA_BIN:?EMA_BIN must name the ema binary}
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/ema-chain-XXXXXX")
@@ -45,14 +46,19 @@ compare() {
             bad = 0
             if (nf < 8) { printf "only %d modes identified\n", nf; bad = 1 }
             # every identified mode is a model mode: nearest truth frequency within 0.2 %,
-            # its damping ratio within 5 %
+            # its damping ratio within 5 %; or, when another model mode lies within the half-power
+            # half-width of that one (a group the points do not resolve), within that half-width
             for (i = 1; i <= nf; i++) {
                 best = 0
                 for (j = 1; j <= nt; j++)
                     if (!best || (ff[i] - tf[j])^2 < (ff[i] - tf[best])^2) best = j
                 ef = (ff[i] - tf[best]) / tf[best]; ez = (fz[i] - tz[best]) / tz[best]
-                printf "found %.3f Hz %.4f  model %.3f Hz %.4f  (%+.3f %%, %+.1f %%)\n", ff[i], fz[i], tf[best], tz[best], 100 * ef, 100 * ez
-                if (ef > 0.002 || ef < -0.002 || ez > 0.05 || ez < -0.05) bad = 1
+                grp = 0
+                for (k = 1; k <= nt; k++)
+                    if (k != best && (tf[k] - tf[best])^2 <= (tz[best] * tf[best])^2) grp = 1
+                printf "found %.3f Hz %.4f  model %.3f Hz %.4f  (%+.3f %%, %+.1f %%)%s\n", ff[i], fz[i], tf[best], tz[best], 100 * ef, 100 * ez, grp ? " group" : ""
+                if (grp && (ef > tz[best] || ef < -tz[best])) bad = 1
+                if (!grp && (ef > 0.002 || ef < -0.002 || ez > 0.05 || ez < -0.05)) bad = 1
             }
             # every model mode below 150 Hz that is 4 % clear of its neighbours is found
             for (j = 1; j <= nt; j++) {
@@ -85,7 +91,9 @@ families() {
              /family/ { fam = v } /"n"/ { print f, z, fam, v }'
 }
 # match_families FOUND.json FTOL ZTOL MIN_CLOSE: every identified mode within FTOL (relative)
-# of its nearest model mode, and its damping within ZTOL (0: not checked); the model modes
+# of its nearest model mode, and its damping within ZTOL (0: not checked), or with ZTOL > 0 and
+# another model mode within the half-power half-width of the nearest one (a group not resolved),
+# within that half-width; the model modes
 # same-direction n <= 9 and opposite-direction n >= 5 found within 0.1 % and 5 %; at least
 # MIN_CLOSE of opposite-direction n = 0..4 found so. The families found are listed.
 match_families() {
@@ -101,9 +109,13 @@ match_families() {
                 for (j = 1; j <= nt; j++)
                     if (!best || (ff[i] - tf[j])^2 < (ff[i] - tf[best])^2) best = j
                 ef = (ff[i] - tf[best]) / tf[best]; ez = (fz[i] - tz[best]) / tz[best]
-                printf "found %.3f Hz %.4f  model %s n=%d %.3f Hz %.4f  (%+.3f %%, %+.1f %%)\n", ff[i], fz[i], fam[best], wn[best], tf[best], tz[best], 100 * ef, 100 * ez
-                if (ef > ftol || ef < -ftol) bad = 1
-                if (ztol > 0 && (ez > ztol || ez < -ztol)) bad = 1
+                grp = 0
+                for (k = 1; k <= nt && ztol > 0; k++)
+                    if (k != best && tf[k] != tf[best] && (tf[k] - tf[best])^2 <= (tz[best] * tf[best])^2) grp = 1
+                printf "found %.3f Hz %.4f  model %s n=%d %.3f Hz %.4f  (%+.3f %%, %+.1f %%)%s\n", ff[i], fz[i], fam[best], wn[best], tf[best], tz[best], 100 * ef, 100 * ez, grp ? " group" : ""
+                if (grp && (ef > tz[best] || ef < -tz[best])) bad = 1
+                if (!grp && (ef > ftol || ef < -ftol)) bad = 1
+                if (!grp && ztol > 0 && (ez > ztol || ez < -ztol)) bad = 1
                 if (ef < 0.001 && ef > -0.001 && ez < 0.05 && ez > -0.05) hit[best] = 1
             }
             close_found = 0

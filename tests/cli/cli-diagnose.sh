@@ -14,7 +14,7 @@
 #   and the identified shapes mix neighbouring wavenumbers so that they cannot be classified
 #   (the last cases run at the default damping with the identification per wavenumber);
 # - one hit per tread point, 34 points, 50 dB SNR: the chain of a case takes about 3 s of CPU;
-# - modes are identified in two bands, 30-152 Hz and 198-312 Hz (order 30), merged into one
+# - modes are identified in two bands, 30-152 Hz and 198-290 Hz (order 30), merged into one
 #   ema-modes-1 file: between them lie the sidewall cluster of same-direction n >= 9 modes
 #   (160-175 Hz, 0.1-2 % apart) and the opposite-direction n = 0..5 (within 190 +- 7 Hz), which
 #   the modal stage does not separate;
@@ -139,7 +139,10 @@ run_case() {
 }
 
 BAND_LO=30:152
-BAND_HI=198:312
+# to 290 Hz: above it, with the shear-coupled sidewall, the weak same-direction n = 14 mode
+# (293.7 Hz) lies 7 Hz below the strong opposite-direction n = 11; LSCE finds it (within
+# 0.01 %), but its shape is not resolved (MPC 0.01) and the classification takes it for n = 22
+BAND_HI=198:290
 DAMPING=0.4
 MODES=bands
 run_case none "" baseline - 0

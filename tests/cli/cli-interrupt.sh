@@ -64,6 +64,9 @@ rm -f "$OUT"/*
 check "uninterrupted, the same run writes the output" run_ema 0 "${big[@]}" -o "$OUT/big.uff"
 check "uninterrupted: the output is whole (ends with a dataset delimiter)" \
     sh -c "tail -n 1 '$OUT/big.uff' | grep -Eq '^ +-1\$'"
+# kept as the input of the interrupted `ema modes` below: 18 FRFs of 20001 lines take LSCE
+# seconds (the simulated campaign's 0.3 s is over before the signal)
+mv "$OUT/big.uff" "$WORK/big.uff"
 check "uninterrupted: no temporary file" no_leftovers "$OUT"
 rm -f "$OUT"/*
 
@@ -87,7 +90,7 @@ check "simulate, SIGTERM while writing: nothing left in the folder" \
 rm -rf "$OUT/sim"
 
 # 6-7: ema modes and ema frf interrupted while computing
-$EMA modes "$IN/frf.uff" -q --stab-csv "$OUT/stab.csv" --uff55 "$OUT/m.uff" -o "$OUT/m.json" &
+$EMA modes "$WORK/big.uff" -q --stab-csv "$OUT/stab.csv" --uff55 "$OUT/m.uff" -o "$OUT/m.json" &
 pid=$!
 sleep 0.5
 kill -TERM "$pid"

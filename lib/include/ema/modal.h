@@ -30,8 +30,9 @@ typedef struct ema_modal_config {
     double ir_fraction;     /* LSCE: fraction of the band's impulse response used, counted from
                                its start, in (0, 1] (default 0.5: the circularly wrapped tail is
                                left out) */
-    int ir_skip;            /* LSCE: first impulse-response samples left out, >= 0 (default 1:
-                               sample 0 holds the band-limited residual terms) */
+    int ir_skip;            /* LSCE: first impulse-response samples left out, >= 0 (default 6:
+                               they hold the band-limited residual terms and the band-edge
+                               truncation, which decays as 1/n; docs/modal.md) */
     int max_virtual;        /* FRFs are compressed to at most this many principal (virtual) FRFs
                                by an SVD before the least-squares problem, >= 1 (default 24);
                                the common-denominator problem is invariant under that unitary
@@ -104,10 +105,12 @@ EMA_API void ema_stab_diagram_free(ema_stab_diagram *d);
 /* Poles of every model order by the least-squares complex exponential method: the band's lines
  * are shifted to baseband and inverse transformed with the band's own time step
  * dt = 1/(n_lines df); the early part of the impulse responses of all FRFs enters one
- * least-squares problem (QR, one factorisation reused for every order); poles are the
- * eigenvalues of the companion matrix, shifted back to the band. Poles are classified with
- * ema_stab_classify(). Physical poles: damping ratio in (0, max_damping], damped frequency inside
- * the band but not within 1 % of its width from either edge. set: the FRFs (not modified). cfg: settings, NULL for the defaults.
+ * least-squares problem predicting each sample from the later ones (QR, one factorisation
+ * reused for every order); poles are the roots of the matrix polynomial (the eigenvalues of its
+ * companion matrix), shifted back to the band. Poles are classified with ema_stab_classify().
+ * Physical poles: damping ratio in (0, max_damping], damped frequency inside the band but not
+ * within 1 % of its width from either edge, half-power band f_d -+ |Re lambda|/(2 pi) inside the
+ * band. set: the FRFs (not modified). cfg: settings, NULL for the defaults.
  * out: receives the diagram. Returns EMA_OK, EMA_EINVAL (settings or band out of range),
  * EMA_ENOMEM, EMA_ESINGULAR, EMA_ENOCONV, EMA_ENODATA (no physical pole at any order). */
 EMA_API ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg,
