@@ -24,6 +24,7 @@ unit_tests = {
   'plscf': [['unit'], 300],
   'wavenumber': [['unit'], 120],
   'lsce_real': [['real-data'], 300],
+  'lsce_ring': [['chain'], 900],
   'synth': [['unit'], 120],
   'mac': [['unit'], 60],
   'tire': [['unit'], 300],

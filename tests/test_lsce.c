@@ -1,9 +1,13 @@
 /* LSCE, stabilization, selection and LSFD on FRFs of analytic modal models (independent truth:
- * the model's poles and shapes), the indicators in closed form, and the three known pitfalls:
- * a zoom band's own time step, the wrapped impulse-response tail, high model orders. */
+ * the model's poles and shapes) and on noisy virtual ring tests of the independent generator
+ * (tests/gen/ringgen.c: the continuous tire, its true modes), the indicators in closed form, and
+ * the three known pitfalls: a zoom band's own time step, the wrapped impulse-response tail, high
+ * model orders. */
 #include <lapacke.h>
 #include <string.h>
+#include <unistd.h>
 #include "modal_testmodel.h"
+#include "ring_truth.h"
 #include "ema_test.h"
 #include "ema.h"
 
@@ -405,6 +409,66 @@ static void single_reference_receptance(void **state)
     ema_frf_set_free(s);
 }
 
+/* Identify the default way (LSCE orders 2..60, automatic selection, LSFD) on a ringgen test:
+ * 34 tread points x tread and sidewall responses, 601 lines 20-320 Hz, noise snr_db below each
+ * FRF's RMS; score against the lines of the truth in 40-300 Hz that are separated from every
+ * other line by their half-power bandwidths (ring_separated), found within 0.2 % in frequency
+ * and 10 % in damping. Returns 0, or -1 when the generator is not available. */
+static int ring_run(int seed, double snr_db, const char *extra, ring_score *sc)
+{
+    char dir[256], args[768], path[512], msg[512];
+    assert_non_null(ema_test_tmpdir(dir, sizeof dir));
+    snprintf(args, sizeof args, "frf -o '%s' --seed %d --snr-db %g --no-rim %s", dir, seed, snr_db,
+             extra ? extra : "");
+    if (ring_generate(args)) {
+        ring_remove_dir(dir);
+        return -1;
+    }
+    ring_truth *t = malloc(sizeof *t);
+    assert_non_null(t);
+    assert_int_equal(ring_truth_read(dir, t), 0);
+    snprintf(path, sizeof path, "%s/frf.uff", dir);
+    ema_mode_set *ms = NULL;
+    if (ring_lsce_modes(path, &ms, msg, sizeof msg))
+        print_error("%s: %s\n", path, msg);
+    assert_non_null(ms);
+    *sc = ring_score_modes(t, ms, 40, 300, 0.002, 0.10);
+    print_message("# ringgen seed %d, %g dB%s%s: %zu of %zu separated lines (worst %.3f %%, "
+                  "%.1f %%), %zu modes in 40-300 Hz, %zu noise, %zu more than 0.5 %% from a line\n",
+                  seed, snr_db, extra ? " " : "", extra ? extra : "", sc->found, sc->lines,
+                  100 * sc->worst_f, 100 * sc->worst_d, sc->in_band, sc->spurious, sc->off_line);
+    ema_mode_set_free(ms);
+    free(t);
+    ring_remove_dir(dir);
+    return 0;
+}
+
+/* Noisy ring tests (35 and 55 dB, three seeds): LSCE finds the separated lines. Measured: 10 of
+ * 10 in each run, worst 0.016 % and 1.5 % (35 dB), no noise mode; LSCE predicting forward found
+ * 6 of 10 at 35 dB (same-direction n = 6 and the opposite-direction n = 8-10 at 229-275 Hz
+ * missed; at 45 dB those poles were stable in frequency and damping, but their shape vectors had
+ * a MAC of 0.06-0.6 with the true shapes, so no cluster held a stable pole). */
+static void ring_separated_lines(void **state)
+{
+    (void)state;
+    const double snr[] = {35, 55};
+    size_t found = 0, lines = 0;
+    for (int c = 0; c < 2; c++)
+        for (int seed = 1; seed <= 3; seed++) {
+            ring_score sc;
+            if (ring_run(seed, snr[c], NULL, &sc)) {
+                print_message("# EMA_RINGGEN not set: skipped\n");
+                skip();
+            }
+            assert_true(sc.lines >= 8); /* the truth has 10 such lines at its defaults */
+            assert_true(10 * sc.found >= 7 * sc.lines);
+            assert_true(sc.spurious <= 2);
+            found += sc.found, lines += sc.lines;
+        }
+    /* over the seeds and both levels: at least 90 % */
+    assert_true(10 * found >= 9 * lines);
+}
+
 static void indicators_closed_form(void **state)
 {
     (void)state;
@@ -530,6 +594,7 @@ int main(void)
         cmocka_unit_test(single_reference_receptance),
         cmocka_unit_test(bad_settings),
         cmocka_unit_test(stab_csv),
+        cmocka_unit_test(ring_separated_lines),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
