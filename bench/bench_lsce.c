@@ -1,13 +1,21 @@
-/* LSCE benchmark: 102 FRFs x 2000 lines (102 responses, one reference, 12 modes), model orders
- * 2..100, then automatic selection and LSFD; prints the time per order and the total. The same
- * for pLSCF (orders 2..60, the scalar common denominator: m = 1), and pLSCF per circumferential
- * wavenumber on a ring of 34 points. */
+/* LSCE benchmark. First a virtual rim-fixed hammer test from the independent generator
+ * (ringgen frf --no-rim: 34 points x tread and sidewall = 68 FRFs x 601 lines, 20-320 Hz, no
+ * noise), `ema modes --method lsce` at its defaults (orders 2..60) stage by stage: reading the
+ * UFF file, the band's impulse responses, the virtual responses, the QR, the poles per order,
+ * the mode vectors, the stabilization classes, the selection, LSFD; best and median of 7 runs,
+ * and the accuracy (distinct lines of the truth found within 0.1 %). Then 102 FRFs x 2000 lines
+ * (102 responses, one reference, 12 modes), model orders 2..100, then automatic selection and
+ * LSFD; the same for pLSCF (orders 2..60, the scalar common denominator: m = 1), and pLSCF per
+ * circumferential wavenumber on a ring of 34 points. */
 #include <complex.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
+#include <unistd.h>
 #include "ema.h"
+#include "modal_private.h"
+#include "../tests/ring_truth.h"
 
 static double now_s(void)
 {
@@ -85,8 +93,124 @@ static int bench_wavenumber(void)
     return 0;
 }
 
+/* CPU seconds of the process (every thread), for a figure less sensitive to the machine's
+ * load than the wall clock. */
+static double cpu_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static int cmp_dbl(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+#define RUNS 7
+enum { T_READ, T_IR, T_VIRT, T_QR, T_POLES, T_VEC, T_CLASS, T_SEL, T_LSFD, T_LSCE, T_ALL, T_CPU, T_N };
+
+/* The ring test of the independent generator, stage by stage. Skipped without EMA_RINGGEN. */
+static int bench_ring(void)
+{
+    char dir[256], args[512], path[600];
+    const char *tmp = getenv("TMPDIR");
+    snprintf(dir, sizeof dir, "%s/ema-bench-XXXXXX", tmp ? tmp : "/tmp");
+    if (!mkdtemp(dir))
+        return 1;
+    snprintf(args, sizeof args, "frf -o '%s' --seed 1 --snr-db inf --no-rim", dir);
+    if (ring_generate(args)) {
+        printf("LSCE on the ringgen test: skipped (EMA_RINGGEN not set or failed)\n");
+        rmdir(dir);
+        return 0;
+    }
+    ring_truth truth;
+    snprintf(path, sizeof path, "%s/frf.uff", dir);
+    ema_error err;
+    double t[T_N][RUNS];
+    ema_mode_set *ms = NULL;
+    size_t n_orders = 0, n_aberth = 0, n_frf = 0, n_lines = 0;
+    int rc = 1;
+    if (ring_truth_read(dir, &truth))
+        goto out;
+    for (int r = 0; r < RUNS; r++) {
+        double t0 = now_s();
+        ema_frf_set *s = NULL;
+        if (ema_uff_read_frf_set(path, &s, &err)) {
+            fprintf(stderr, "bench_lsce: %s\n", err.detail);
+            goto out;
+        }
+        double t1 = now_s(), c1 = cpu_s();
+        ema_stab_diagram *d = NULL;
+        ema_lsce_timing tm;
+        if (ema_lsce_poles_timed(s, NULL, &d, &tm, &err)) {
+            fprintf(stderr, "bench_lsce: %s\n", err.detail);
+            ema_frf_set_free(s);
+            goto out;
+        }
+        double t2 = now_s();
+        double complex *lam = NULL;
+        size_t n = 0;
+        ema_lsfd_result *fit = NULL;
+        if (ema_stab_select(d, NULL, &lam, &n, &err)) {
+            fprintf(stderr, "bench_lsce: %s\n", err.detail);
+            goto out;
+        }
+        double t3 = now_s();
+        ema_mode_set_free(ms);
+        ms = NULL;
+        if (ema_lsfd_fit(s, NULL, lam, n, 1, &fit, &err) ||
+            ema_modal_modes(s, fit, "lsce", &ms, &err)) {
+            fprintf(stderr, "bench_lsce: %s\n", err.detail);
+            goto out;
+        }
+        double t4 = now_s();
+        t[T_CPU][r] = cpu_s() - c1;
+        t[T_READ][r] = t1 - t0, t[T_IR][r] = tm.ir_s, t[T_VIRT][r] = tm.virtual_s;
+        t[T_QR][r] = tm.qr_s, t[T_POLES][r] = tm.poles_s, t[T_VEC][r] = tm.vectors_s;
+        t[T_CLASS][r] = tm.classify_s, t[T_SEL][r] = t3 - t2, t[T_LSFD][r] = t4 - t3;
+        t[T_LSCE][r] = t4 - t1, t[T_ALL][r] = t4 - t0;
+        n_orders = tm.n_orders, n_aberth = tm.n_aberth, n_frf = s->n_frf, n_lines = s->n_freq;
+        free(lam);
+        ema_lsfd_result_free(fit);
+        ema_stab_diagram_free(d);
+        ema_frf_set_free(s);
+    }
+    static const char *const names[T_N] = {
+        "reading the UFF file", "the band's impulse responses", "virtual responses (SVD)",
+        "least-squares matrix and QR", "poles of every order", "mode vectors of every order",
+        "stabilization classes", "selection", "LSFD and mode set",
+        "poles to modes (all but reading)", "total", "poles to modes, CPU time"};
+    printf("LSCE on the ringgen test (%zu FRFs x %zu lines, orders 2..60: %zu computed, %zu of "
+           "them with Ehrlich-Aberth roots), best / median of %d runs:\n",
+           n_frf, n_lines, n_orders, n_aberth, RUNS);
+    for (int k = 0; k < T_N; k++) {
+        qsort(t[k], RUNS, sizeof t[k][0], cmp_dbl);
+        printf("  %-34s %8.4f s  %8.4f s\n", names[k], t[k][0], t[k][RUNS / 2]);
+    }
+    size_t nl = 0, found = ring_distinct_found(&truth, ms, 20, 320, 0.001, 0.001, &nl);
+    printf("  %zu modes; %zu of the %zu truth lines more than 0.1 %% from every other found "
+           "within 0.1 %%; poles to modes %.0fx (wall) and %.0fx (CPU) faster than the 14.2 s "
+           "measured for sdypy-EMA's LSCE on the same data and machine\n",
+           ms->n_modes, found, nl, 14.2 / t[T_LSCE][0], 14.2 / t[T_CPU][0]);
+    rc = 0;
+out:
+    ema_mode_set_free(ms);
+    static const char *const files[] = {"frf.uff", "truth.csv", "truth.json", "params.json",
+                                        "campaign.json"};
+    for (size_t k = 0; k < sizeof files / sizeof files[0]; k++) {
+        snprintf(path, sizeof path, "%s/%s", dir, files[k]);
+        remove(path);
+    }
+    rmdir(dir);
+    return rc;
+}
+
 int main(void)
 {
+    if (bench_ring())
+        return 1;
     const size_t nf = 102, nl = 2000, nm = 12;
     ema_frf_set *s = NULL;
     if (ema_frf_set_alloc(&s, nl, nf, 0, NULL))

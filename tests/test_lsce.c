@@ -1,12 +1,13 @@
 /* LSCE, stabilization, selection and LSFD on FRFs of analytic modal models (independent truth:
  * the model's poles and shapes) and on noisy virtual ring tests of the independent generator
- * (tests/gen/ringgen.c: the continuous tire, its true modes), the indicators in closed form, and
- * the three known pitfalls: a zoom band's own time step, the wrapped impulse-response tail, high
- * model orders. */
+ * (tests/gen/ringgen.c: the continuous tire, its true modes), the indicators in closed form, the
+ * polynomial root finder against the companion matrix's eigenvalues, and the three known
+ * pitfalls: a zoom band's own time step, the wrapped impulse-response tail, high model orders. */
 #include <lapacke.h>
 #include <string.h>
 #include <unistd.h>
 #include "modal_testmodel.h"
+#include "modal_private.h"
 #include "ring_truth.h"
 #include "ema_test.h"
 #include "ema.h"
@@ -409,6 +410,59 @@ static void single_reference_receptance(void **state)
     ema_frf_set_free(s);
 }
 
+/* The roots of the matrix polynomial by the Ehrlich-Aberth iteration (the poles of every order
+ * after the first) are the eigenvalues of the block companion matrix (LAPACK zgeev): random
+ * coefficients, m = 1, 2 and 3, from estimates on a circle and from perturbed roots. */
+static void aberth_roots_are_companion_eigenvalues(void **state)
+{
+    (void)state;
+    uint64_t seed = 977;
+    const size_t ms[] = {1, 2, 3}, ps[] = {7, 30, 20};
+    for (int c = 0; c < 3; c++) {
+        size_t m = ms[c], p = ps[c], n = p * m;
+        double complex *C = malloc(n * m * sizeof *C), *comp = calloc(n * n, sizeof *comp);
+        double complex *ev = malloc(n * sizeof *ev), *w = malloc(n * sizeof *w);
+        assert_non_null(C), assert_non_null(comp), assert_non_null(ev), assert_non_null(w);
+        for (size_t i = 0; i < n * m; i++)
+            C[i] = (ema_test_randn(&seed) + I * ema_test_randn(&seed)) * 0.4 / sqrt((double)p);
+        for (size_t j = 0; j < p; j++)
+            for (size_t a = 0; a < m; a++)
+                for (size_t b = 0; b < m; b++)
+                    comp[a + (j * m + b) * n] = C[(j * m + a) + b * n];
+        for (size_t r = m; r < n; r++)
+            comp[r + (r - m) * n] = 1;
+        assert_int_equal(LAPACKE_zgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)n, comp,
+                                       (lapack_int)n, ev, NULL, 1, NULL, 1), 0);
+        for (int start = 0; start < 2; start++) {
+            for (size_t k = 0; k < n; k++)
+                w[k] = start == 0 ? 1.3 * cexp(I * (6.283185307179586 * ((double)k + 0.5) /
+                                                     (double)n + 0.4))
+                                  : ev[k] * (1 + 0.01 * (ema_test_randn(&seed) +
+                                                         I * ema_test_randn(&seed)));
+            assert_int_equal(ema_lsce_aberth(w, C, n, p, m), 0);
+            /* every eigenvalue has a root within 1e-8 relative, and vice versa (a matching) */
+            double worst = 0;
+            for (size_t k = 0; k < n; k++) {
+                double b1 = INFINITY, b2 = INFINITY;
+                for (size_t j = 0; j < n; j++) {
+                    if (cabs(w[k] - ev[j]) < b1)
+                        b1 = cabs(w[k] - ev[j]);
+                    if (cabs(ev[k] - w[j]) < b2)
+                        b2 = cabs(ev[k] - w[j]);
+                }
+                if (b1 / cabs(w[k]) > worst)
+                    worst = b1 / cabs(w[k]);
+                if (b2 / cabs(ev[k]) > worst)
+                    worst = b2 / cabs(ev[k]);
+            }
+            print_message("# m %zu, p %zu, start %d: worst relative distance to an eigenvalue "
+                          "%.2g\n", m, p, start, worst);
+            assert_true(worst < 1e-8);
+        }
+        free(C), free(comp), free(ev), free(w);
+    }
+}
+
 /* Identify the default way (LSCE orders 2..60, automatic selection, LSFD) on a ringgen test:
  * 34 tread points x tread and sidewall responses, 601 lines 20-320 Hz, noise snr_db below each
  * FRF's RMS; score against the lines of the truth in 40-300 Hz that are separated from every
@@ -583,6 +637,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(indicators_closed_form),
+        cmocka_unit_test(aberth_roots_are_companion_eigenvalues),
         cmocka_unit_test(classification_rules),
         cmocka_unit_test(snr40_full_band),
         cmocka_unit_test(snr30_and_20),

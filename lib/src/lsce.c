@@ -1,5 +1,6 @@
 /* Least-squares complex exponential (LSCE) pole estimation over a range of model orders, on the
  * band's own time step, with one QR factorisation reused for every order. See docs/modal.md. */
+#include <float.h>
 #include <lapacke.h>
 #include <math.h>
 #include <stdlib.h>
@@ -54,6 +55,164 @@ static double now_s(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Solve the m x m system A X = B in place (A overwritten by its LU factors, B by X; column
+ * major, leading dimension m, partial pivoting). Returns 0, or -1 when A is singular. */
+static int small_solve(double complex *A, double complex *B, size_t m)
+{
+    for (size_t k = 0; k < m; k++) {
+        size_t piv = k;
+        for (size_t i = k + 1; i < m; i++)
+            if (fabs(creal(A[i + k * m])) + fabs(cimag(A[i + k * m])) >
+                fabs(creal(A[piv + k * m])) + fabs(cimag(A[piv + k * m])))
+                piv = i;
+        if (!(fabs(creal(A[piv + k * m])) + fabs(cimag(A[piv + k * m])) > 0))
+            return -1;
+        if (piv != k)
+            for (size_t j = 0; j < m; j++) {
+                double complex t = A[k + j * m];
+                A[k + j * m] = A[piv + j * m], A[piv + j * m] = t;
+                t = B[k + j * m];
+                B[k + j * m] = B[piv + j * m], B[piv + j * m] = t;
+            }
+        for (size_t i = k + 1; i < m; i++) {
+            double complex f = A[i + k * m] / A[k + k * m];
+            for (size_t j = k + 1; j < m; j++)
+                A[i + j * m] -= f * A[k + j * m];
+            for (size_t j = 0; j < m; j++)
+                B[i + j * m] -= f * B[k + j * m];
+        }
+    }
+    for (size_t j = 0; j < m; j++)
+        for (size_t k = m; k-- > 0;) {
+            double complex acc = B[k + j * m];
+            for (size_t i = k + 1; i < m; i++)
+                acc -= A[k + i * m] * B[i + j * m];
+            B[k + j * m] = acc / A[k + k * m];
+        }
+    return 0;
+}
+
+/* Newton correction f/f' of f(w) = det P(w), P(w) = w^p I - sum_j B_j w^(p-j) (the monic
+ * matrix polynomial whose roots are the eigenvalues of the block companion matrix with first
+ * block row [B_1 .. B_p]). nb: the blocks -B_1 .. -B_p, each m x m column major, contiguous.
+ * For |w| > 1 the reversed polynomial R(u) = I - sum_j B_j u^j, u = 1/w, is evaluated instead
+ * (P(w) = w^p R(u)), so that no power of w overflows. Returns 0 when P(w) is singular (w is a
+ * root to working precision). ws: 4 m^2 entries. */
+static double complex newton_step(double complex w, const double complex *nb, size_t p,
+                                  size_t m, double complex *ws)
+{
+    const size_t mm = m * m;
+    double complex *Q = ws, *D = ws + mm, *Qc = ws + 2 * mm, *X = ws + 3 * mm;
+    const int rev = creal(w) * creal(w) + cimag(w) * cimag(w) > 1;
+    const double complex x = rev ? 1.0 / w : w;
+    /* Horner over the coefficients from the highest power down: D = D x + Q, Q = Q x + A_k.
+     * Forward (in w): I, -B_1, .., -B_p. Reversed (in u): -B_p, .., -B_1, I. */
+    memset(Q, 0, 2 * mm * sizeof *Q);
+    const double xr = creal(x), xi = cimag(x);
+    for (size_t k = 0; k <= p; k++) {
+        size_t j = rev ? p - k : k; /* coefficient -B_j, or the identity for j = 0 */
+        const double complex *c = j ? nb + (j - 1) * mm : NULL;
+        for (size_t i = 0; i < mm; i++) {
+            /* complex products written out: no checks for infinities in the inner loop */
+            double qr = creal(Q[i]), qi = cimag(Q[i]), dr = creal(D[i]), di = cimag(D[i]);
+            double ndr = dr * xr - di * xi + qr, ndi = dr * xi + di * xr + qi;
+            double nqr = qr * xr - qi * xi, nqi = qr * xi + qi * xr;
+            if (c)
+                nqr += creal(c[i]), nqi += cimag(c[i]);
+            else if (i % (m + 1) == 0)
+                nqr += 1;
+            D[i] = ndr + I * ndi;
+            Q[i] = nqr + I * nqi;
+        }
+    }
+    /* trace(Q^-1 D) = d/dx log det Q(x) */
+    double complex tr;
+    if (m == 1) {
+        if (Q[0] == 0)
+            return 0;
+        tr = D[0] / Q[0];
+    } else {
+        memcpy(Qc, Q, mm * sizeof *Qc);
+        memcpy(X, D, mm * sizeof *X);
+        if (small_solve(Qc, X, m))
+            return 0;
+        tr = 0;
+        for (size_t i = 0; i < m; i++)
+            tr += X[i + i * m];
+    }
+    /* d/dw log det P(w): forward tr; reversed p m / w - tr / w^2 */
+    double complex g = rev ? ((double)(p * m) - tr * x) * x : tr;
+    return g != 0 ? 1.0 / g : 0;
+}
+
+/* Roots of P(w) (see newton_step) by the Ehrlich-Aberth iteration (simultaneous Newton steps
+ * with mutual repulsion; Bini and Noferini 2013 for matrix polynomials) from the initial
+ * estimates in w (n = p m of them), updated in place. done: n bytes, last: n doubles, ws: 4 m^2
+ * entries of workspace. Returns 0 when every estimate converged, else -1 (the caller then
+ * takes the eigenvalues of the companion matrix). */
+static int aberth_roots(double complex *w, size_t n, const double complex *nb, size_t p,
+                        size_t m, unsigned char *done, double *last, double complex *ws)
+{
+    memset(done, 0, n);
+    size_t left = n;
+    for (size_t k = 0; k < n; k++)
+        last[k] = INFINITY;
+    for (int it = 0; it < 100 && left > 0; it++) {
+        for (size_t k = 0; k < n; k++) {
+            if (done[k])
+                continue;
+            double complex nk = newton_step(w[k], nb, p, m, ws);
+            if (nk == 0) {
+                done[k] = 1, left--;
+                continue;
+            }
+            double sr = 0, si = 0, wkr = creal(w[k]), wki = cimag(w[k]);
+            for (size_t j = 0; j < n; j++) {
+                if (j == k)
+                    continue;
+                double dr = wkr - creal(w[j]), di = wki - cimag(w[j]), d2 = dr * dr + di * di;
+                if (d2 > 0)
+                    sr += dr / d2, si -= di / d2; /* 1 / (w_k - w_j) */
+            }
+            double complex den = 1.0 - nk * (sr + I * si);
+            double complex step = den != 0 ? nk / den : nk;
+            if (!isfinite(creal(step)) || !isfinite(cimag(step)))
+                return -1;
+            w[k] -= step;
+            /* Converged: a correction at rounding level, or (a root in a cluster, whose
+             * attainable accuracy is lower) a correction below 1e-6 |w| that no longer
+             * shrinks; 1e-6 of w is 1e-6 / dt rad/s, far below any pole's uncertainty. */
+            double a2 = creal(step) * creal(step) + cimag(step) * cimag(step);
+            double r2 = creal(w[k]) * creal(w[k]) + cimag(w[k]) * cimag(w[k]);
+            if (a2 <= 1e-26 * r2 || (a2 <= 1e-12 * r2 && a2 > 0.25 * last[k]))
+                done[k] = 1, left--;
+            last[k] = a2;
+        }
+    }
+    for (size_t k = 0; k < n; k++)
+        if (!isfinite(creal(w[k])) || !isfinite(cimag(w[k])))
+            return -1;
+    return left == 0 ? 0 : -1;
+}
+
+int ema_lsce_aberth(double complex *w, const double complex *C, size_t ldc, size_t p, size_t m)
+{
+    size_t n = p * m;
+    double complex *nb = malloc(n * m * sizeof *nb), *ws = malloc(4 * m * m * sizeof *ws);
+    unsigned char *done = malloc(n ? n : 1);
+    double *last = malloc((n ? n : 1) * sizeof *last);
+    int rc = -1;
+    if (nb && ws && done && last) {
+        for (size_t j = 0; j < p; j++)
+            for (size_t b = 0; b < m; b++)
+                for (size_t a = 0; a < m; a++)
+                    nb[j * m * m + a + b * m] = -C[(j * m + a) + b * ldc];
+        rc = aberth_roots(w, n, nb, p, m, done, last, ws);
+    }
+    free(nb), free(ws), free(done), free(last);
+    return rc;
 }
 
 /* Mode vectors of the P poles z (per sample) from the virtual impulse responses y
@@ -156,9 +315,11 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
 
     double complex *ir = NULL, *G = NULL, *U = NULL, *Y = NULL, *A = NULL, *va = NULL,
                    *vb = NULL, *vec = NULL, *comp = NULL, *z = NULL, *lam = NULL, *C = NULL,
-                   *zin = NULL, *vin = NULL, *wr = NULL, *vwork = NULL;
-    double *sv = NULL, *superb = NULL;
+                   *zin = NULL, *vin = NULL, *wr = NULL, *ws = NULL, *nb = NULL,
+                   *vwork = NULL;
+    double *sv = NULL, *superb = NULL, *last = NULL;
     size_t *idx = NULL;
+    unsigned char *done_flag = NULL;
     ema_diag_builder bld = {0};
     lapack_complex_double *tau = NULL;
 
@@ -296,6 +457,10 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
     vin = ema_calloc(Pmax * nv, sizeof *vin);
     idx = ema_calloc(Pmax, sizeof *idx);
     wr = ema_calloc(Pmax, sizeof *wr);
+    last = ema_calloc(Pmax, sizeof *last);
+    done_flag = ema_calloc(Pmax, 1);
+    ws = ema_calloc(4 * m * m, sizeof *ws);
+    nb = ema_calloc(Pmax * m, sizeof *nb);
     /* zgels workspace for the largest mode-vector problem (vrows x Pmax, nv right sides) */
     size_t vlwork = 0;
     {
@@ -311,7 +476,8 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
         vwork = ema_calloc(vlwork, sizeof *vwork);
     }
     const double band_lo = ema_frf_set_freq(set, k0), band_hi = ema_frf_set_freq(set, k0 + N - 1);
-    if (!vwork || !comp || !z || !lam || !vec || !va || !vb || !C || !zin || !vin || !idx || !wr) {
+    if (!vwork || !comp || !z || !lam || !vec || !va || !vb || !C || !zin || !vin || !idx || !wr || !last ||
+        !done_flag || !ws || !nb) {
         st = ema_fail(err, EMA_ENOMEM, "LSCE: out of memory");
         goto done;
     }
@@ -319,6 +485,7 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
     if ((st = ema_diag_begin(&bld, "lsce", set, &cfg, k0, N, nv, err)))
         goto done;
     bld.d->order_max = 0;
+    size_t n_prev = 0;
     for (size_t p = (size_t)cfg.order_min; p <= pmax; p += (size_t)cfg.order_step) {
         size_t P = p * m;
         if (P > rank)
@@ -334,22 +501,48 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
             break;
         /* y_s^T = sum_j y_{s+j}^T C_j: in reversed time u_r = y_{-r} the forward recursion
          * u_r^T = sum_j u_{r-j}^T C_j, whose block companion matrix (first block row C_j^T)
-         * has the eigenvalues w = 1/z of the modes z^s. */
-        memset(comp, 0, P * P * sizeof *comp);
-        for (size_t j = 0; j < p; j++)
-            for (size_t a = 0; a < m; a++)
+         * has the eigenvalues w = 1/z of the modes z^s: the roots of the matrix polynomial
+         * w^p I - sum_j C_j^T w^(p-j). They are found by the Ehrlich-Aberth iteration started
+         * from the previous order's roots (O(n^2) per sweep, against O(n^3) for the QR
+         * algorithm on the companion matrix); the eigenvalues of the companion matrix are
+         * taken at the first order and whenever the iteration does not converge. */
+        int have = 0;
+        if (n_prev > 0 && n_prev < P) {
+            double lr = 0;
+            for (size_t r = 0; r < n_prev; r++)
+                lr += log(cabs(wr[r]));
+            double rad = exp(lr / (double)n_prev);
+            for (size_t r = n_prev; r < P; r++)
+                wr[r] = rad * cexp(I * (TWO_PI * ((double)(r - n_prev) + 0.5) /
+                                            (double)(P - n_prev) + 0.4));
+            for (size_t j = 0; j < p; j++) /* the blocks -C_j^T, contiguous */
                 for (size_t b = 0; b < m; b++)
-                    comp[a + (j * m + b) * P] = C[(j * m + a) + b * P];
-        for (size_t r = m; r < P; r++)
-            comp[r + (r - m) * P] = 1;
-        info = LAPACKE_zgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)P, comp, (lapack_int)P,
-                             wr, NULL, 1, NULL, 1);
-        if (info < 0) {
-            st = ema_fail(err, EMA_EINTERNAL, "LSCE: eigenvalues failed (info %d)", (int)info);
-            goto done;
+                    for (size_t a = 0; a < m; a++)
+                        nb[j * m * m + a + b * m] = -C[(j * m + a) + b * P];
+            have = aberth_roots(wr, P, nb, p, m, done_flag, last, ws) == 0;
         }
-        if (info > 0) /* no convergence: this order is left out */
-            continue;
+        if (have) {
+            tmr.n_aberth++;
+        } else {
+            memset(comp, 0, P * P * sizeof *comp);
+            for (size_t j = 0; j < p; j++)
+                for (size_t a = 0; a < m; a++)
+                    for (size_t b = 0; b < m; b++)
+                        comp[a + (j * m + b) * P] = C[(j * m + a) + b * P];
+            for (size_t r = m; r < P; r++)
+                comp[r + (r - m) * P] = 1;
+            info = LAPACKE_zgeev(LAPACK_COL_MAJOR, 'N', 'N', (lapack_int)P, comp, (lapack_int)P,
+                                 wr, NULL, 1, NULL, 1);
+            if (info < 0) {
+                st = ema_fail(err, EMA_EINTERNAL, "LSCE: eigenvalues failed (info %d)", (int)info);
+                goto done;
+            }
+            if (info > 0) { /* no convergence: this order is left out */
+                n_prev = 0;
+                continue;
+            }
+        }
+        n_prev = P;
         for (size_t r = 0; r < P; r++) {
             if (!(cabs(wr[r]) > 0)) { /* w = 0: a pole at infinity */
                 z[r] = lam[r] = NAN;
@@ -405,7 +598,7 @@ done:
         fftw_free(ir);
     free(G), free(U), free(Y), free(A), free(tau), free(sv), free(superb);
     free(comp), free(z), free(lam), free(vec), free(va), free(vb);
-    free(C), free(zin), free(vin), free(idx), free(wr), free(vwork);
+    free(C), free(zin), free(vin), free(idx), free(wr), free(last), free(done_flag), free(ws), free(nb), free(vwork);
     free(g.resp_of), free(g.ref_of);
     return st;
 }

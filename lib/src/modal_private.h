@@ -44,11 +44,18 @@ typedef struct ema_lsce_timing {
     double vectors_s;  /* per order: mode vectors of the poles in the band */
     double classify_s; /* stabilization classes over the orders */
     size_t n_orders;   /* orders computed */
+    size_t n_aberth;   /* of which with roots by the Ehrlich-Aberth iteration */
 } ema_lsce_timing;
 
 /* ema_lsce_poles() that also fills tm (may be NULL). */
 ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *cfg,
                                 ema_stab_diagram **out, ema_lsce_timing *tm, ema_error *err);
+
+/* Roots of the monic matrix polynomial w^p I - sum_j B_j w^(p-j), B_j the m x m block at rows
+ * (j - 1) m of C (p m x m, leading dimension ldc; the block companion matrix with first block
+ * row [B_1 .. B_p] has these eigenvalues), by the Ehrlich-Aberth iteration from the p m
+ * estimates in w, updated in place. Returns 0 when every estimate converged, -1 otherwise. */
+int ema_lsce_aberth(double complex *w, const double complex *C, size_t ldc, size_t p, size_t m);
 
 /* Pole with the exponential-window damping removed (tau_s <= 0: unchanged). */
 static inline double complex ema_modal_unwindow(double complex lam, double tau_s)
