@@ -340,6 +340,124 @@ static void error_paths(void **state)
     assert_null(s);
 }
 
+/* The optional keys of the route and the screening, and the uncertainty per mode, as the
+ * documentation spells them (docs/formats.md), written and read back. */
+static void provenance_and_uncertainty(void **state)
+{
+    (void)state;
+    const char *text =
+        "{\"format\": \"ema-modes-1\", \"method\": \"plscf\", \"route\": \"wavenumber\",\n"
+        " \"ring_points\": 34,\n"
+        " \"excluded_frfs\": [{\"response\": 201, \"reference\": 1, \"reason\": \"noise\",\n"
+        "                    \"roughness\": 1.02, \"median_coherence\": 0.31},\n"
+        "                   {\"response\": 202, \"response_direction\": \"axial\",\n"
+        "                    \"reference\": 2, \"reason\": \"zero\"}],\n"
+        " \"excluded_dofs\": [{\"node\": 201}, {\"node\": 202, \"direction\": \"axial\"}],\n"
+        " \"modes\": [{\"frequency_hz\": 171.94, \"damping_ratio\": 0.0395,\n"
+        "             \"frequency_uncertainty_hz\": 0.652, \"damping_uncertainty\": 0.0031,\n"
+        "             \"contaminated\": true, " SH2 "},\n"
+        "           {\"frequency_hz\": 188.5, \"damping_ratio\": 0.0234,\n"
+        "             \"frequency_uncertainty_hz\": 0.0125, \"contaminated\": false, " SH2 "},\n"
+        "           {\"frequency_hz\": 190.5, \"damping_ratio\": 0.0236, " SH2 "}]}\n";
+    char path[512], out[512];
+    put(path, sizeof path, "prov.json", text);
+    ema_mode_set *s, *r;
+    ema_error err;
+    assert_int_equal(ema_modes_read(path, &s, &err), EMA_OK);
+    assert_string_equal(s->route, "wavenumber");
+    assert_int_equal(s->ring_points, 34);
+    assert_int_equal(s->n_excluded_frfs, 2);
+    assert_int_equal(s->excluded_frfs[0].resp_node, 201);
+    assert_int_equal(s->excluded_frfs[0].ref_node, 1);
+    assert_int_equal(s->excluded_frfs[0].resp_dir, EMA_DIR_RADIAL);
+    assert_string_equal(s->excluded_frfs[0].reason, "noise");
+    assert_close(s->excluded_frfs[0].roughness, 1.02, 1e-15, 0);
+    assert_close(s->excluded_frfs[0].median_coherence, 0.31, 1e-15, 0);
+    assert_int_equal(s->excluded_frfs[1].resp_dir, EMA_DIR_AXIAL);
+    assert_string_equal(s->excluded_frfs[1].reason, "zero");
+    assert_true(isnan(s->excluded_frfs[1].roughness));
+    assert_true(isnan(s->excluded_frfs[1].median_coherence));
+    assert_int_equal(s->n_excluded_dofs, 2);
+    assert_int_equal(s->excluded_dof_node[1], 202);
+    assert_int_equal(s->excluded_dof_dir[1], EMA_DIR_AXIAL);
+    assert_close(s->modes[0].frequency_uncertainty_hz, 0.652, 1e-15, 0);
+    assert_close(s->modes[0].damping_uncertainty, 0.0031, 1e-15, 0);
+    assert_int_equal(s->modes[0].contaminated, 1);
+    assert_int_equal(s->modes[1].contaminated, 0);
+    assert_true(isnan(s->modes[1].damping_uncertainty));
+    assert_int_equal(s->modes[2].contaminated, -1);
+    assert_true(isnan(s->modes[2].frequency_uncertainty_hz));
+    /* written as read */
+    snprintf(out, sizeof out, "%s/prov-out.json", tmpdir);
+    assert_int_equal(ema_modes_write(out, s, &err), EMA_OK);
+    assert_int_equal(ema_modes_read(out, &r, &err), EMA_OK);
+    assert_string_equal(r->route, "wavenumber");
+    assert_int_equal(r->ring_points, 34);
+    assert_int_equal(r->n_excluded_frfs, 2);
+    assert_int_equal(r->excluded_frfs[1].resp_dir, EMA_DIR_AXIAL);
+    assert_int_equal(r->excluded_frfs[1].ref_node, 2);
+    assert_string_equal(r->excluded_frfs[1].reason, "zero");
+    assert_close(r->excluded_frfs[0].median_coherence, 0.31, 1e-15, 0);
+    assert_int_equal(r->n_excluded_dofs, 2);
+    assert_int_equal(r->excluded_dof_node[0], 201);
+    for (size_t k = 0; k < 3; k++) {
+        assert_int_equal(r->modes[k].contaminated, s->modes[k].contaminated);
+        assert_true(isnan(r->modes[k].frequency_uncertainty_hz) ==
+                    isnan(s->modes[k].frequency_uncertainty_hz));
+    }
+    assert_close(r->modes[0].frequency_uncertainty_hz, 0.652, 1e-14, 0);
+    assert_close(r->modes[0].damping_uncertainty, 0.0031, 1e-14, 0);
+    assert_true(isnan(r->modes[1].damping_uncertainty));
+    char *w = slurp(out);
+    /* the keys readers look for, spelled as documented; absent values are absent keys */
+    assert_non_null(strstr(w, "\"frequency_uncertainty_hz\""));
+    assert_non_null(strstr(w, "\"excluded_dofs\""));
+    assert_null(strstr(w, "NaN"));
+    assert_null(strstr(w, "null"));
+    free(w);
+    /* a copy carries them too */
+    ema_mode_set *c;
+    assert_int_equal(ema_mode_set_alloc(&c, 1, 2, NULL), EMA_OK);
+    assert_int_equal(ema_mode_set_copy_provenance(c, r, &err), EMA_OK);
+    assert_string_equal(c->route, "wavenumber");
+    assert_int_equal(c->n_excluded_frfs, 2);
+    assert_int_equal(c->excluded_dof_dir[1], EMA_DIR_AXIAL);
+    ema_mode_set_free(c);
+    ema_mode_set_free(r);
+    /* what the reader would refuse is not written */
+    s->modes[1].frequency_uncertainty_hz = -1;
+    assert_int_equal(ema_modes_write(out, s, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "modes[1].frequency_uncertainty_hz"));
+    s->modes[1].frequency_uncertainty_hz = 0.01;
+    s->excluded_frfs[0].median_coherence = 1.5;
+    assert_int_equal(ema_modes_write(out, s, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "excluded_frfs[0].median_coherence"));
+    ema_mode_set_free(s);
+    unlink(path);
+    unlink(out);
+    expect_error(HEAD "\"modes\": [{\"frequency_hz\": 3, \"damping_ratio\": 0, "
+                      "\"frequency_uncertainty_hz\": -0.1, " SH2 "}]}",
+                 EMA_EFORMAT, ": modes[0].frequency_uncertainty_hz: expected a number >= 0");
+    expect_error(HEAD "\"modes\": [{\"frequency_hz\": 3, \"damping_ratio\": 0, "
+                      "\"contaminated\": 1, " SH2 "}]}",
+                 EMA_EFORMAT, ": modes[0].contaminated: expected true or false");
+    expect_error(HEAD "\"excluded_frfs\": [{\"response\": 0, \"reference\": 1}], \"modes\": "
+                      "[" M(50) "]}",
+                 EMA_EFORMAT, ": excluded_frfs[0].response: expected an integer >= 1");
+    expect_error(HEAD "\"excluded_frfs\": [{\"response\": 3}], \"modes\": [" M(50) "]}",
+                 EMA_EFORMAT, ": excluded_frfs[0].reference: missing");
+    expect_error(HEAD "\"excluded_frfs\": [{\"response\": 3, \"reference\": 1, "
+                      "\"median_coherence\": 2}], \"modes\": [" M(50) "]}",
+                 EMA_EFORMAT, ": excluded_frfs[0].median_coherence: expected a number in [0, 1]");
+    expect_error(HEAD "\"excluded_dofs\": [{\"node\": 5, \"direction\": \"up\"}], \"modes\": "
+                      "[" M(50) "]}",
+                 EMA_EFORMAT, ": excluded_dofs[0].direction: \"up\": expected radial");
+    expect_error(HEAD "\"ring_points\": -4, \"modes\": [" M(50) "]}", EMA_EFORMAT,
+                 ": ring_points: expected an integer >= 0");
+    expect_error(HEAD "\"route\": \"a-route-name-too-long\", \"modes\": [" M(50) "]}",
+                 EMA_EFORMAT, ": route: expected a string of at most 15 characters");
+}
+
 static void input_is_not_modified(void **state)
 {
     (void)state;
@@ -360,6 +478,7 @@ int main(void)
         cmocka_unit_test(reads_the_documented_example),
         cmocka_unit_test(round_trip),
         cmocka_unit_test(error_paths),
+        cmocka_unit_test(provenance_and_uncertainty),
         cmocka_unit_test(input_is_not_modified),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -132,6 +132,9 @@ ema_status ema_mode_set_alloc(ema_mode_set **out, size_t n_modes, size_t n_dof, 
         m->mpc = NAN;
         m->mpd_deg = NAN;
         m->n = -1;
+        m->frequency_uncertainty_hz = NAN;
+        m->damping_uncertainty = NAN;
+        m->contaminated = -1;
         m->shape = ema_calloc(n_dof, sizeof *m->shape);
         if (!m->shape) {
             ema_mode_set_free(s);
@@ -153,6 +156,9 @@ void ema_mode_set_free(ema_mode_set *s)
     free(s->dof_node);
     free(s->dof_dir);
     free(s->points);
+    free(s->excluded_frfs);
+    free(s->excluded_dof_node);
+    free(s->excluded_dof_dir);
     free(s);
 }
 

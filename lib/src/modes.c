@@ -240,7 +240,159 @@ static ema_status read_mode(const json_t *mo, const char *where, ema_mode_set *s
     if (present && (n < 0 || n > 100000))
         return ema_fail(err, EMA_EFORMAT, "%s.n: expected an integer >= 0", where);
     m->n = (int)n;
+    if ((st = ema_json_opt_number(mo, where, "frequency_uncertainty_hz",
+                                  &m->frequency_uncertainty_hz, &present, err)))
+        return st;
+    if (present && !(m->frequency_uncertainty_hz >= 0))
+        return ema_fail(err, EMA_EFORMAT, "%s.frequency_uncertainty_hz: expected a number >= 0",
+                        where);
+    if ((st = ema_json_opt_number(mo, where, "damping_uncertainty", &m->damping_uncertainty,
+                                  &present, err)))
+        return st;
+    if (present && !(m->damping_uncertainty >= 0))
+        return ema_fail(err, EMA_EFORMAT, "%s.damping_uncertainty: expected a number >= 0", where);
+    json_t *ct = json_object_get(mo, "contaminated");
+    if (ct) {
+        if (!json_is_boolean(ct))
+            return ema_fail(err, EMA_EFORMAT, "%s.contaminated: expected true or false", where);
+        m->contaminated = json_is_true(ct);
+    }
     return read_shape(mo, where, set, k, err);
+}
+
+/* Optional DOF direction under a given key (default radial). */
+static ema_status opt_direction_key(const json_t *obj, const char *where, const char *key,
+                                    int *code, ema_error *err)
+{
+    const char *s = NULL;
+    int present;
+    ema_status st = ema_json_opt_string(obj, where, key, &s, &present, err);
+    if (st)
+        return st;
+    *code = EMA_DIR_RADIAL;
+    if (present && ema_direction_parse(s, code) != 0)
+        return ema_fail(err, EMA_EFORMAT,
+                        "%s.%s: \"%s\": expected radial, tangential, axial (optionally signed) "
+                        "or scalar",
+                        where, key, s);
+    return EMA_OK;
+}
+
+static ema_status get_node(const json_t *o, const char *where, const char *key, int *node,
+                           ema_error *err)
+{
+    long long v;
+    ema_status st = ema_json_get_int(o, where, key, &v, err);
+    if (st)
+        return st;
+    if (v < 1 || v > 2147483647LL)
+        return ema_fail(err, EMA_EFORMAT, "%s.%s: expected an integer >= 1", where, key);
+    *node = (int)v;
+    return EMA_OK;
+}
+
+/* The optional keys of where the modes come from: route, ring_points, excluded_frfs,
+ * excluded_dofs. */
+static ema_status read_provenance(const json_t *root, ema_mode_set *set, ema_error *err)
+{
+    ema_status st = opt_fixed_string(root, "", "route", set->route, sizeof set->route, err);
+    if (st)
+        return st;
+    long long rp = 0;
+    int present;
+    if ((st = ema_json_opt_int(root, "", "ring_points", &rp, &present, err)))
+        return st;
+    if (present && (rp < 0 || rp > 1000000))
+        return ema_fail(err, EMA_EFORMAT, "ring_points: expected an integer >= 0");
+    set->ring_points = (int)rp;
+    json_t *arr = json_object_get(root, "excluded_frfs");
+    if (arr) {
+        if (!json_is_array(arr))
+            return ema_fail(err, EMA_EFORMAT, "excluded_frfs: expected an array");
+        size_t n = json_array_size(arr);
+        set->excluded_frfs = ema_calloc(n ? n : 1, sizeof *set->excluded_frfs);
+        if (!set->excluded_frfs)
+            return ema_fail(err, EMA_ENOMEM, "excluded_frfs: out of memory");
+        for (size_t i = 0; i < n; i++) {
+            char where[48];
+            snprintf(where, sizeof where, "excluded_frfs[%zu]", i);
+            json_t *o = json_array_get(arr, i);
+            ema_excluded_frf *x = &set->excluded_frfs[i];
+            if (!json_is_object(o))
+                return ema_fail(err, EMA_EFORMAT, "%s: expected an object", where);
+            x->roughness = NAN;
+            x->median_coherence = NAN;
+            if ((st = get_node(o, where, "response", &x->resp_node, err)) ||
+                (st = get_node(o, where, "reference", &x->ref_node, err)) ||
+                (st = opt_direction_key(o, where, "response_direction", &x->resp_dir, err)) ||
+                (st = opt_direction_key(o, where, "reference_direction", &x->ref_dir, err)) ||
+                (st = opt_fixed_string(o, where, "reason", x->reason, sizeof x->reason, err)) ||
+                (st = ema_json_opt_number(o, where, "roughness", &x->roughness, &present, err)))
+                return st;
+            if (present && !(x->roughness >= 0))
+                return ema_fail(err, EMA_EFORMAT, "%s.roughness: expected a number >= 0", where);
+            if ((st = ema_json_opt_number(o, where, "median_coherence", &x->median_coherence,
+                                          &present, err)))
+                return st;
+            if (present && !(x->median_coherence >= 0 && x->median_coherence <= 1))
+                return ema_fail(err, EMA_EFORMAT, "%s.median_coherence: expected a number in "
+                                "[0, 1]", where);
+            set->n_excluded_frfs++;
+        }
+    }
+    arr = json_object_get(root, "excluded_dofs");
+    if (arr) {
+        if (!json_is_array(arr))
+            return ema_fail(err, EMA_EFORMAT, "excluded_dofs: expected an array");
+        size_t n = json_array_size(arr);
+        set->excluded_dof_node = ema_calloc(n ? n : 1, sizeof *set->excluded_dof_node);
+        set->excluded_dof_dir = ema_calloc(n ? n : 1, sizeof *set->excluded_dof_dir);
+        if (!set->excluded_dof_node || !set->excluded_dof_dir)
+            return ema_fail(err, EMA_ENOMEM, "excluded_dofs: out of memory");
+        for (size_t i = 0; i < n; i++) {
+            char where[48];
+            snprintf(where, sizeof where, "excluded_dofs[%zu]", i);
+            json_t *o = json_array_get(arr, i);
+            if (!json_is_object(o))
+                return ema_fail(err, EMA_EFORMAT, "%s: expected an object {node, direction}",
+                                where);
+            if ((st = get_node(o, where, "node", &set->excluded_dof_node[i], err)) ||
+                (st = opt_direction_key(o, where, "direction", &set->excluded_dof_dir[i], err)))
+                return st;
+            set->n_excluded_dofs++;
+        }
+    }
+    return EMA_OK;
+}
+
+ema_status ema_mode_set_copy_provenance(ema_mode_set *dst, const ema_mode_set *src,
+                                        ema_error *err)
+{
+    free(dst->excluded_frfs);
+    free(dst->excluded_dof_node);
+    free(dst->excluded_dof_dir);
+    dst->excluded_frfs = NULL;
+    dst->excluded_dof_node = dst->excluded_dof_dir = NULL;
+    dst->n_excluded_frfs = dst->n_excluded_dofs = 0;
+    memcpy(dst->route, src->route, sizeof dst->route);
+    dst->ring_points = src->ring_points;
+    size_t nx = src->n_excluded_frfs, nd = src->n_excluded_dofs;
+    if (nx) {
+        if (!(dst->excluded_frfs = ema_calloc(nx, sizeof *dst->excluded_frfs)))
+            return ema_fail(err, EMA_ENOMEM, "mode set: out of memory");
+        memcpy(dst->excluded_frfs, src->excluded_frfs, nx * sizeof *src->excluded_frfs);
+        dst->n_excluded_frfs = nx;
+    }
+    if (nd) {
+        dst->excluded_dof_node = ema_calloc(nd, sizeof *dst->excluded_dof_node);
+        dst->excluded_dof_dir = ema_calloc(nd, sizeof *dst->excluded_dof_dir);
+        if (!dst->excluded_dof_node || !dst->excluded_dof_dir)
+            return ema_fail(err, EMA_ENOMEM, "mode set: out of memory");
+        memcpy(dst->excluded_dof_node, src->excluded_dof_node, nd * sizeof(int));
+        memcpy(dst->excluded_dof_dir, src->excluded_dof_dir, nd * sizeof(int));
+        dst->n_excluded_dofs = nd;
+    }
+    return EMA_OK;
 }
 
 static ema_status read_root(const json_t *root, ema_mode_set **out, ema_error *err)
@@ -294,7 +446,7 @@ static ema_status read_root(const json_t *root, ema_mode_set **out, ema_error *e
             goto fail;
         }
     }
-    if ((st = read_points(root, set, err)))
+    if ((st = read_points(root, set, err)) || (st = read_provenance(root, set, err)))
         goto fail;
     for (size_t k = 0; k < n_modes; k++) {
         char where[32];
@@ -357,6 +509,27 @@ static ema_status check_set(const ema_mode_set *s, ema_error *err)
                 return ema_fail(err, EMA_EINVAL, "DOF %zu: node %d %s appears twice", j,
                                 s->dof_node[j], ema_direction_name(s->dof_dir[j]));
     }
+    if (memchr(s->route, '\0', sizeof s->route) == NULL || s->ring_points < 0)
+        return ema_fail(err, EMA_EINVAL, "route or ring_points out of range");
+    for (size_t i = 0; i < s->n_excluded_frfs; i++) {
+        const ema_excluded_frf *x = &s->excluded_frfs[i];
+        if (x->resp_node < 1 || x->ref_node < 1 || x->resp_dir < -3 || x->resp_dir > 3 ||
+            x->ref_dir < -3 || x->ref_dir > 3 || memchr(x->reason, '\0', sizeof x->reason) == NULL)
+            return ema_fail(err, EMA_EINVAL, "excluded_frfs[%zu]: a node < 1, a direction code "
+                            "outside -3..3 or an unterminated reason", i);
+        if (!isnan(x->roughness) && !(x->roughness >= 0 && isfinite(x->roughness)))
+            return ema_fail(err, EMA_EINVAL, "excluded_frfs[%zu].roughness = %g: expected >= 0",
+                            i, x->roughness);
+        if (!isnan(x->median_coherence) && !(x->median_coherence >= 0 && x->median_coherence <= 1))
+            return ema_fail(err, EMA_EINVAL, "excluded_frfs[%zu].median_coherence = %g: expected "
+                            "[0, 1]", i, x->median_coherence);
+    }
+    for (size_t i = 0; i < s->n_excluded_dofs; i++)
+        if (s->excluded_dof_node[i] < 1 || s->excluded_dof_dir[i] < -3 ||
+            s->excluded_dof_dir[i] > 3)
+            return ema_fail(err, EMA_EINVAL, "excluded_dofs[%zu]: node %d, direction code %d: "
+                            "expected >= 1 and -3..3", i, s->excluded_dof_node[i],
+                            s->excluded_dof_dir[i]);
     for (size_t i = 0; i < s->n_points; i++) {
         if (s->points[i].direction < -3 || s->points[i].direction > 3)
             return ema_fail(err, EMA_EINVAL, "points[%zu]: direction code %d: expected -3..3", i,
@@ -390,6 +563,14 @@ static ema_status check_set(const ema_mode_set *s, ema_error *err)
                                              "\"opposite-direction\" or \"\"", k);
         if (!m->shape)
             return ema_fail(err, EMA_EINVAL, "modes[%zu]: no shape", k);
+        if (!isnan(m->frequency_uncertainty_hz) &&
+            !(m->frequency_uncertainty_hz >= 0 && isfinite(m->frequency_uncertainty_hz)))
+            return ema_fail(err, EMA_EINVAL, "modes[%zu].frequency_uncertainty_hz = %g: expected "
+                            "a finite number >= 0 or NaN", k, m->frequency_uncertainty_hz);
+        if (!isnan(m->damping_uncertainty) &&
+            !(m->damping_uncertainty >= 0 && isfinite(m->damping_uncertainty)))
+            return ema_fail(err, EMA_EINVAL, "modes[%zu].damping_uncertainty = %g: expected a "
+                            "finite number >= 0 or NaN", k, m->damping_uncertainty);
         for (size_t j = 0; j < s->n_dof; j++)
             if (!isfinite(creal(m->shape[j])) || !isfinite(cimag(m->shape[j])))
                 return ema_fail(err, EMA_EINVAL, "modes[%zu].shape[%zu]: NaN or Inf", k, j);
@@ -427,6 +608,48 @@ static json_t *build_json(const ema_mode_set *s)
             bad |= set_new(o, "direction", json_string(ema_direction_name(p->direction)));
         }
     }
+    if (s->route[0])
+        bad |= set_new(root, "route", json_string(s->route));
+    if (s->ring_points > 0)
+        bad |= set_new(root, "ring_points", json_integer(s->ring_points));
+    if (s->n_excluded_frfs) {
+        json_t *arr = json_array();
+        bad |= set_new(root, "excluded_frfs", arr);
+        for (size_t i = 0; arr && i < s->n_excluded_frfs; i++) {
+            const ema_excluded_frf *x = &s->excluded_frfs[i];
+            json_t *o = json_object();
+            bad |= json_array_append_new(arr, o ? o : json_null());
+            if (!o)
+                break;
+            bad |= set_new(o, "response", json_integer(x->resp_node));
+            if (x->resp_dir != EMA_DIR_RADIAL)
+                bad |= set_new(o, "response_direction",
+                               json_string(ema_direction_name(x->resp_dir)));
+            bad |= set_new(o, "reference", json_integer(x->ref_node));
+            if (x->ref_dir != EMA_DIR_RADIAL)
+                bad |= set_new(o, "reference_direction",
+                               json_string(ema_direction_name(x->ref_dir)));
+            bad |= set_new(o, "reason", json_string(x->reason));
+            if (!isnan(x->roughness))
+                bad |= set_new(o, "roughness", json_real(x->roughness));
+            if (!isnan(x->median_coherence))
+                bad |= set_new(o, "median_coherence", json_real(x->median_coherence));
+        }
+    }
+    if (s->n_excluded_dofs) {
+        json_t *arr = json_array();
+        bad |= set_new(root, "excluded_dofs", arr);
+        for (size_t i = 0; arr && i < s->n_excluded_dofs; i++) {
+            json_t *o = json_object();
+            bad |= json_array_append_new(arr, o ? o : json_null());
+            if (!o)
+                break;
+            bad |= set_new(o, "node", json_integer(s->excluded_dof_node[i]));
+            if (s->excluded_dof_dir[i] != EMA_DIR_RADIAL)
+                bad |= set_new(o, "direction",
+                               json_string(ema_direction_name(s->excluded_dof_dir[i])));
+        }
+    }
     json_t *modes = json_array();
     bad |= set_new(root, "modes", modes);
     for (size_t k = 0; modes && k < s->n_modes && !bad; k++) {
@@ -446,6 +669,12 @@ static json_t *build_json(const ema_mode_set *s)
             bad |= set_new(o, "family", json_string(m->family));
         if (m->n >= 0)
             bad |= set_new(o, "n", json_integer(m->n));
+        if (!isnan(m->frequency_uncertainty_hz))
+            bad |= set_new(o, "frequency_uncertainty_hz", json_real(m->frequency_uncertainty_hz));
+        if (!isnan(m->damping_uncertainty))
+            bad |= set_new(o, "damping_uncertainty", json_real(m->damping_uncertainty));
+        if (m->contaminated >= 0)
+            bad |= set_new(o, "contaminated", json_boolean(m->contaminated));
         json_t *sh = json_array();
         bad |= set_new(o, "shape", sh);
         for (size_t j = 0; sh && j < s->n_dof && !bad; j++) {
