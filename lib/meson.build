@@ -3,6 +3,7 @@ lib_modules = ['status', 'util', 'json', 'campaign', 'recording', 'hits', 'windo
   'uff', 'uff_write', 'modes', 'lsce', 'lsfd', 'stab', 'plscf', 'wavenumber', 'synth', 'mac', 'tire', 'tire_fd', 'tire_effects', 'tire_fit', 'tire_measured',
   'simulate', 'diagnose', 'plot', 'report', 'report_plot', 'report_page']
 lib_sources = []
+lib_modules += ['screen', 'uncertainty', 'identify']
 foreach m : lib_modules
   if fs.exists('src' / m + '.c')
     lib_sources += files('src' / m + '.c')

@@ -20,6 +20,7 @@ unit_tests = {
   'frf_real': [['real-data'], 120],
   'uff': [['unit', 'real-data'], 120],
   'modes': [['unit'], 60],
+  'screen': [['unit', 'real-data'], 120],
   'lsce': [['unit'], 300],
   'plscf': [['unit'], 300],
   'wavenumber': [['unit'], 120],

@@ -14,6 +14,7 @@
 #include "ema/uff.h"
 #include "ema/modal.h"
 #include "ema/wavenumber.h"
+#include "ema/screen.h"
 #include "ema/mac.h"
 #include "ema/plot.h"
 #include "ema/tire.h"
