@@ -1,12 +1,13 @@
 /* Wavenumber split and identification per circumferential harmonic. Truths: the real DFT pair
  * (the split inverted exactly), FRFs of an analytic axisymmetric ring model (known poles,
  * wavenumbers and shapes) with modes 0.1 % apart that differ only in wavenumber. */
+#include <stdint.h>
 #include <string.h>
 #include "ema_test.h"
 #include "ema.h"
 
 #define RING_N 16
-#define MAX_MODES 8
+#define MAX_MODES 12
 
 /* Ring model: tread points 1..N at angles a0 + 360 k / N (in the order given by perm), fixed
  * responses at node 1 (tread, 0 degrees plus a0: a driving point) and node 101 (sidewall, same
@@ -356,6 +357,70 @@ static void ring_leakage(void **state)
     ema_frf_set_free(s);
 }
 
+/* Spatial aliasing: 16 points cannot tell wavenumber 10 from 6, nor 11 from 5. A family crowding
+ * below a resonance (n = 5..8 at 170.4-172.9 Hz, 4 % damping, sidewall-dominated; its
+ * continuation n = 10, 11 at 173.2-173.4 Hz with a tread amplitude a third of n = 5, 6's) puts
+ * an alias 1-1.7 % above the n = 5 and 6 modes in their harmonics, well inside their half-power
+ * bandwidth: they come out 0.22-0.25 % high, and neither the spread over orders nor the misfit
+ * tells (their statistical sigma is 0.02-0.08 %: the case of same-direction n = 12-15 of the
+ * continuous tire on 34 points). The crowd's modes are flagged contaminated with a sigma that
+ * covers their error; the modes well below (n = 0..2) are not, and theirs is small and
+ * calibrated (errors 0.1-1 sigma). At 40 dB over four noise seeds. */
+static void ring_aliasing(void **state)
+{
+    (void)state;
+    static const int n[] = {0, 1, 2, 5, 6, 7, 8, 10, 11};
+    static const double f[] = {80.0, 100.0, 130.0, 170.4, 171.5, 172.4, 172.9, 173.2, 173.4};
+    static const double at[] = {0.10, 0.12, 0.12, 0.02, 0.014, 0.009, 0.007, 0.0045, 0.004};
+    static const double as[] = {0.06, 0.07, 0.08, 0.24, 0.25, 0.25, 0.25, 0.25, 0.25};
+    ring_model m;
+    m.n_modes = 9;
+    for (size_t r = 0; r < m.n_modes; r++)
+        m.n[r] = n[r], m.f_hz[r] = f[r], m.zeta[r] = r < 3 ? 0.015 : 0.04, m.a_t[r] = at[r],
+        m.a_s[r] = as[r];
+    size_t covered = 0, total = 0;
+    for (uint64_t seed = 1; seed <= 4; seed++) {
+        ema_frf_set *s = ring_set(&m, 0.0, 40, seed * 7919);
+        ema_modal_config cfg = ema_modal_config_default();
+        cfg.band_hz[0] = 20;
+        cfg.band_hz[1] = 330;
+        ema_mode_set *ms = NULL;
+        ema_error err;
+        assert_int_equal(ema_wavenumber_modes(s, &cfg, NULL, NULL, &ms, NULL, NULL, &err), EMA_OK);
+        assert_int_equal(ms->ring_points, RING_N);
+        assert_string_equal(ms->route, "wavenumber");
+        for (size_t r = 0; r < 7; r++) { /* n = 10, 11 fold onto 6, 5 */
+            size_t best = SIZE_MAX;
+            for (size_t k = 0; k < ms->n_modes; k++)
+                if (ms->modes[k].n == m.n[r] &&
+                    (best == SIZE_MAX || fabs(ms->modes[k].frequency_hz - m.f_hz[r]) <
+                                             fabs(ms->modes[best].frequency_hz - m.f_hz[r])))
+                    best = k;
+            assert_true(best != SIZE_MAX);
+            const ema_mode *md = &ms->modes[best];
+            double e = md->frequency_hz - m.f_hz[r], sg = md->frequency_uncertainty_hz;
+            print_message("# seed %d n = %d %.2f Hz: %+.4f %% sigma %.4f %% (%.2f), %s\n",
+                          (int)seed, m.n[r], m.f_hz[r], 100 * e / m.f_hz[r],
+                          100 * sg / m.f_hz[r], fabs(e) / sg,
+                          md->contaminated ? "contaminated" : "clean");
+            assert_true(isfinite(sg) && sg > 0);
+            assert_true(isfinite(md->damping_uncertainty));
+            total++;
+            covered += fabs(e) <= 3 * sg;
+            if (r < 3) {
+                assert_int_equal(md->contaminated, 0);
+                assert_true(sg < 2e-4 * m.f_hz[r]);
+            } else {
+                assert_int_equal(md->contaminated, 1);
+            }
+        }
+        ema_mode_set_free(ms);
+        ema_frf_set_free(s);
+    }
+    print_message("# %zu of %zu within 3 sigma\n", covered, total);
+    assert_true(covered >= total - 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -365,6 +430,7 @@ int main(void)
         cmocka_unit_test(ring_40db),
         cmocka_unit_test(ring_30db),
         cmocka_unit_test(ring_leakage),
+        cmocka_unit_test(ring_aliasing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

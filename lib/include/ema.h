@@ -15,6 +15,7 @@
 #include "ema/modal.h"
 #include "ema/wavenumber.h"
 #include "ema/screen.h"
+#include "ema/identify.h"
 #include "ema/mac.h"
 #include "ema/plot.h"
 #include "ema/tire.h"

@@ -1,9 +1,11 @@
 /* Circumferential wavenumber decomposition of ring FRFs and identification per harmonic. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "ema/identify.h"
 #include "ema/wavenumber.h"
 #include "internal.h"
 #include "modal_private.h"
@@ -39,6 +41,7 @@ ema_wavenumber_config ema_wavenumber_config_default(void)
     c.min_energy_ratio = 1e-3;
     c.residuals = 1;
     c.leak_ratio = 0.1;
+    c.uncertainty = 1;
     return c;
 }
 
@@ -256,6 +259,8 @@ typedef struct {
     size_t index;          /* position in the channel's LSFD result */
     double amplitude;      /* norm of its residues over the ring (all FRFs) */
     int leak;              /* taken for leakage of a stronger mode of another harmonic */
+    double sf_hz, sz;      /* uncertainty of frequency and damping from the channel's fit */
+    double consistency;    /* agreement of the channel's FRFs on the pole */
 } wpole;
 
 static int cmp_wpole(const void *a, const void *b)
@@ -303,6 +308,72 @@ static int cmp_pole_order(const void *a, const void *b)
     if (x->order != y->order)
         return (x->order > y->order) - (x->order < y->order);
     return (x->frequency_hz > y->frequency_hz) - (x->frequency_hz < y->frequency_hz);
+}
+
+/* The mode of channel wavenumber c nearest to f within hb (other than mode skip), or SIZE_MAX. */
+static size_t mode_near(const ema_wavenumber_split *s, const wpole *wp, const ema_mode_set *ms,
+                        int c, double f, double hb, size_t skip)
+{
+    size_t best = SIZE_MAX;
+    for (size_t j = 0; j < ms->n_modes; j++) {
+        double d = fabs(ms->modes[j].frequency_hz - f);
+        if (j == skip || s->channels[wp[j].channel].n != c || d > hb)
+            continue;
+        if (best == SIZE_MAX || d < fabs(ms->modes[best].frequency_hz - f))
+            best = j;
+    }
+    return best;
+}
+
+/* Uncertainty and contamination of each mode (wp[k] is mode k). The channel of wavenumber c
+ * of an N-point ring also holds the wavenumbers N - c, N + c, 2 N - c, ... (spatial aliasing):
+ * they continue the families beyond the fold at N/2. A family whose frequency flattens out with
+ * the wavenumber (modes crowding below a local resonance) is flat at the fold when its modes in
+ * the two highest harmonics that hold modes (h1 > h2; N/2 and N/2 - 1 when found) lie within
+ * each other's half-power half-bandwidth; its aliases then lie close beyond the fold. A mode is
+ * exposed when a mode of h1 and a mode of h2 (itself, when it is one of them) both lie within
+ * its half-power half-bandwidth zeta f: its harmonic holds aliases beyond the fold (from h2's
+ * mode towards h1's) that the fit cannot tell from it. Their distance D is bounded by the
+ * farthest mode found beyond the fold within zeta f (in any harmonic: the crowd of folded modes
+ * shows up as poles of its own), or is zeta f when there is none; an alias of at most the
+ * mode's weight pulls the pole by up to D/2, so the pull is taken uniform in 0..D/2:
+ * sigma = D / (2 sqrt 3) in frequency and D / (2 sqrt 3 f) in damping ratio, added in
+ * quadrature to the fit's own uncertainty. */
+static void alias_uncertainty(const ema_wavenumber_split *s, const wpole *wp, ema_mode_set *ms)
+{
+    int h1 = -1, h2 = -1;
+    for (size_t k = 0; k < ms->n_modes; k++)
+        h1 = s->channels[wp[k].channel].n > h1 ? s->channels[wp[k].channel].n : h1;
+    for (size_t k = 0; k < ms->n_modes; k++) {
+        int c = s->channels[wp[k].channel].n;
+        if (c < h1 && c > h2)
+            h2 = c;
+    }
+    for (size_t k = 0; k < ms->n_modes; k++) {
+        ema_mode *m = &ms->modes[k];
+        const double f = m->frequency_hz, hb = m->damping_ratio * f;
+        const int ck = s->channels[wp[k].channel].n;
+        size_t a = ck == h1 ? k : mode_near(s, wp, ms, h1, f, hb, k);
+        size_t b = ck == h2 ? k : mode_near(s, wp, ms, h2, f, hb, k);
+        double sf = wp[k].sf_hz, sz = wp[k].sz;
+        m->contaminated = h2 >= 0 && a != SIZE_MAX && b != SIZE_MAX;
+        if (m->contaminated) {
+            double fa = ms->modes[a].frequency_hz, fb = ms->modes[b].frequency_hz;
+            double side = fa >= fb ? 1 : -1, beyond = fmax(0, side * (fa - f)), dist = 0;
+            for (size_t j = 0; j < ms->n_modes; j++) {
+                double d = side * (ms->modes[j].frequency_hz - f);
+                if (j != k && d > beyond && d > dist && d <= hb)
+                    dist = d;
+            }
+            if (!(dist > 0))
+                dist = hb;
+            double sa = dist / (2 * sqrt(3.0)), za = sa / f;
+            sf = isfinite(sf) ? sqrt(sf * sf + sa * sa) : sa;
+            sz = isfinite(sz) ? sqrt(sz * sz + za * za) : za;
+        }
+        m->frequency_uncertainty_hz = isfinite(sf) ? sf : NAN;
+        m->damping_uncertainty = isfinite(sz) ? sz : NAN;
+    }
 }
 
 ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *cfg,
@@ -361,8 +432,6 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
         }
         if (st || (diagram && (st = diagram_append(&all, d, ch, err))))
             goto done;
-        ema_stab_diagram_free(d);
-        d = NULL;
         if ((st = ema_lsfd_fit(ch->frf, mc.band_hz, lam, n, wc.residuals, &cfit[c], err))) {
             ema_error_prefix(err, "wavenumber %d (%s)", ch->n, ch->sine ? "sin" : "cos");
             goto done;
@@ -373,13 +442,33 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
             goto done;
         }
         wp = g;
+        ema_pole_uncertainty_result *u = NULL;
+        if (wc.uncertainty) {
+            u = ema_calloc(n, sizeof *u);
+            if (!u) {
+                st = ema_fail(err, EMA_ENOMEM, "wavenumber modes: out of memory");
+                goto done;
+            }
+            if ((st = ema_pole_uncertainty(ch->frf, cfit[c], d, wc.residuals, u, err))) {
+                free(u);
+                ema_error_prefix(err, "wavenumber %d (%s)", ch->n, ch->sine ? "sin" : "cos");
+                goto done;
+            }
+        }
+        ema_stab_diagram_free(d);
+        d = NULL;
         for (size_t r = 0; r < n; r++) {
             wp[n_wp].lambda = lam[r];
             wp[n_wp].f = cabs(ema_modal_unwindow(lam[r], set->exp_window_tau_s));
             wp[n_wp].channel = c;
             wp[n_wp].index = r;
+            wp[n_wp].leak = 0;
+            wp[n_wp].sf_hz = u ? u[r].frequency_hz : NAN;
+            wp[n_wp].sz = u ? u[r].damping : NAN;
+            wp[n_wp].consistency = u ? u[r].consistency : NAN;
             n_wp++;
         }
+        free(u);
         free(lam);
         lam = NULL;
     }
@@ -467,6 +556,10 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
     /* ema_modal_modes orders by the same key: the channel of mode k is that of wp[k]. */
     for (size_t k = 0; k < (*modes)->n_modes; k++)
         (*modes)->modes[k].n = s->channels[wp[k].channel].n;
+    ema_strlcpy((*modes)->route, "wavenumber", sizeof (*modes)->route);
+    (*modes)->ring_points = (int)N;
+    if (wc.uncertainty)
+        alias_uncertainty(s, wp, *modes);
     if (diagram && all) {
         qsort(all->poles, all->n_poles, sizeof *all->poles, cmp_pole_order);
         *diagram = all;

@@ -77,6 +77,9 @@ typedef struct ema_wavenumber_config {
                                axisymmetric leaks every mode into the other harmonics, which
                                the estimator identifies at high signal-to-noise ratios
                                (default 0.1, 20 dB; 0 keeps every mode) */
+    int uncertainty;        /* 1 (default): frequency and damping uncertainty and the
+                               contaminated flag of each mode (ema_pole_uncertainty on its
+                               harmonic, and the aliasing of the ring: docs/modal.md) */
 } ema_wavenumber_config;
 
 /* Defaults of the fields above. */

@@ -1,0 +1,308 @@
+/* The identification chain of ema modes: dead FRFs left out and their DOFs kept in the shapes,
+ * the route per wavenumber on a ring and on the whole set otherwise, and the uncertainty per
+ * mode against the known poles of analytic models under noise. */
+#include <stdint.h>
+#include <string.h>
+#include <unistd.h>
+#include "ema_test.h"
+#include "ema.h"
+
+#define TWO_PI 6.283185307179586
+#define RING 12
+
+/* A rim-fixed ring test: RING tread points (hammer) x responses tread 1, sidewall 101 and rim
+ * 201 at 0 degrees; modes of wavenumber n with tread shape at cos(n theta) and sidewall as;
+ * the rim does not move. Lines 10..330 Hz by 0.25 Hz, accelerance, noise snr_db below each
+ * FRF's RMS on the tread and sidewall. */
+static const int ring_n[] = {0, 1, 2, 3, 4, 2, 5};
+static const double ring_f[] = {62.0, 70.0, 95.0, 128.0, 166.0, 205.0, 231.0};
+static const double ring_z[] = {0.02, 0.022, 0.025, 0.028, 0.03, 0.024, 0.03};
+static const double ring_at[] = {0.10, 0.14, 0.14, 0.13, 0.12, 0.11, 0.12};
+static const double ring_as[] = {0.07, 0.09, 0.10, 0.12, 0.14, -0.20, -0.12};
+#define RING_MODES 7
+
+static ema_frf_set *ring_test(double snr_db, uint64_t seed)
+{
+    const size_t nl = 1281, nf = 3 * RING;
+    ema_frf_set *s = NULL;
+    assert_int_equal(ema_frf_set_alloc(&s, nl, nf, 0, NULL), EMA_OK);
+    s->f0_hz = 10;
+    s->df_hz = 0.25;
+    s->type = EMA_FRF_ACCELERANCE;
+    ema_point pts[RING + 2];
+    memset(pts, 0, sizeof pts);
+    for (int k = 0; k < RING; k++) {
+        pts[k].node = k + 1;
+        strcpy(pts[k].part, "tread");
+        pts[k].angle_deg = 360.0 * k / RING;
+    }
+    pts[RING].node = 101;
+    strcpy(pts[RING].part, "sidewall");
+    pts[RING].angle_deg = 0;
+    pts[RING + 1].node = 201;
+    strcpy(pts[RING + 1].part, "rim");
+    pts[RING + 1].angle_deg = NAN;
+    assert_int_equal(ema_frf_set_set_points(s, pts, RING + 2, NULL), EMA_OK);
+    uint64_t st = seed;
+    for (int k = 0; k < RING; k++)
+        for (int o = 0; o < 3; o++) {
+            size_t i = (size_t)(o + 3 * k);
+            int resp = o == 0 ? 1 : o == 1 ? 101 : 201;
+            s->resp_node[i] = resp;
+            s->ref_node[i] = k + 1;
+            s->resp_dir[i] = s->ref_dir[i] = EMA_DIR_RADIAL;
+            if (resp == 201)
+                continue;
+            double th = TWO_PI * k / RING, pw = 0;
+            for (size_t l = 0; l < nl; l++) {
+                double complex iw = I * TWO_PI * ema_frf_set_freq(s, l), h = 0;
+                for (size_t r = 0; r < RING_MODES; r++) {
+                    double wn = TWO_PI * ring_f[r], z = ring_z[r];
+                    double complex lam = -z * wn + I * wn * sqrt(1 - z * z);
+                    double a = resp == 1 ? ring_at[r] : ring_as[r];
+                    double complex R = a * ring_at[r] * cos(ring_n[r] * th) / (2 * I * cimag(lam));
+                    h += R / (iw - lam) + conj(R) / (iw - conj(lam));
+                }
+                s->h[l + i * nl] = iw * iw * h;
+                pw += creal(s->h[l + i * nl] * conj(s->h[l + i * nl]));
+            }
+            double sd = sqrt(pw / (double)nl) * pow(10, -snr_db / 20) / sqrt(2.0);
+            for (size_t l = 0; l < nl; l++)
+                s->h[l + i * nl] += sd * (ema_test_randn(&st) + I * ema_test_randn(&st));
+        }
+    return s;
+}
+
+/* Index of the identified mode nearest to the model mode r (same n when known), or SIZE_MAX. */
+static size_t match(const ema_mode_set *ms, size_t r)
+{
+    size_t best = SIZE_MAX;
+    for (size_t k = 0; k < ms->n_modes; k++) {
+        if (ms->modes[k].n >= 0 && ms->modes[k].n != ring_n[r])
+            continue;
+        if (best == SIZE_MAX || fabs(ms->modes[k].frequency_hz - ring_f[r]) <
+                                    fabs(ms->modes[best].frequency_hz - ring_f[r]))
+            best = k;
+    }
+    return best;
+}
+
+/* The rim's FRFs are exactly zero: on the whole set without screening LSCE finds no pole at any
+ * order (its polyreference problem over the responses loses rank); by default they are left
+ * out, the ring is identified per wavenumber, every model mode found, and the rim stays in the
+ * shapes with zero entries, listed as excluded. */
+static void zero_rim(void **state)
+{
+    (void)state;
+    ema_frf_set *s = ring_test(45, 11);
+    ema_identify_config c = ema_identify_config_default();
+    c.modal.band_hz[0] = 20;
+    c.modal.band_hz[1] = 320;
+    ema_identify_result res;
+    ema_error err;
+    c.screen = 0;
+    c.route = EMA_ROUTE_WHOLE_SET;
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_ENODATA);
+    assert_non_null(strstr(err.detail, "no physical pole"));
+    c = ema_identify_config_default();
+    c.modal.band_hz[0] = 20;
+    c.modal.band_hz[1] = 320;
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_OK);
+    const ema_mode_set *ms = res.modes;
+    assert_string_equal(ms->route, "wavenumber");
+    assert_int_equal(ms->ring_points, RING);
+    assert_int_equal(ms->n_excluded_frfs, RING);
+    for (size_t i = 0; i < ms->n_excluded_frfs; i++) {
+        assert_int_equal(ms->excluded_frfs[i].resp_node, 201);
+        assert_string_equal(ms->excluded_frfs[i].reason, "zero");
+    }
+    assert_int_equal(ms->n_excluded_dofs, 1);
+    assert_int_equal(ms->excluded_dof_node[0], 201);
+    assert_int_equal(res.used->n_frf, 2 * RING);
+    size_t j201 = SIZE_MAX;
+    for (size_t j = 0; j < ms->n_dof; j++)
+        if (ms->dof_node[j] == 201)
+            j201 = j;
+    assert_true(j201 != SIZE_MAX);
+    for (size_t r = 0; r < RING_MODES; r++) {
+        size_t k = match(ms, r);
+        assert_true(k != SIZE_MAX);
+        assert_close(ms->modes[k].frequency_hz, ring_f[r], 2e-4, 0);
+        assert_close(ms->modes[k].damping_ratio, ring_z[r], 0.03, 0);
+        assert_true(ms->modes[k].shape[j201] == 0);
+    }
+    /* written and read back, the rim is still there */
+    char dir[256], path[300];
+    assert_non_null(ema_test_tmpdir(dir, sizeof dir));
+    snprintf(path, sizeof path, "%s/m.json", dir);
+    assert_int_equal(ema_modes_write(path, ms, &err), EMA_OK);
+    ema_mode_set *back;
+    assert_int_equal(ema_modes_read(path, &back, &err), EMA_OK);
+    assert_int_equal(back->n_excluded_dofs, 1);
+    assert_int_equal(back->n_dof, ms->n_dof);
+    ema_mode_set_free(back);
+    unlink(path);
+    rmdir(dir);
+    ema_identify_result_free(&res);
+    /* the whole set without the rim works too */
+    c.route = EMA_ROUTE_WHOLE_SET;
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_OK);
+    assert_string_equal(res.modes->route, "whole-set");
+    assert_int_equal(res.modes->n_excluded_frfs, RING);
+    ema_identify_result_free(&res);
+    ema_frf_set_free(s);
+}
+
+/* Per wavenumber a fixed DOF goes out whole when at least half of its FRFs are dead (its live
+ * ones with reason "row"), and stays whole otherwise (its dead ones kept, named by screening). */
+static void noise_rows(void **state)
+{
+    (void)state;
+    for (int dead = 4; dead <= 8; dead += 4) {
+        ema_frf_set *s = ring_test(45, 23);
+        uint64_t st = 77;
+        for (size_t i = 0; i < s->n_frf; i++) {
+            if (s->resp_node[i] != 201)
+                continue;
+            /* the rim: noise at some points, a faint smooth response at the others */
+            for (size_t l = 0; l < s->n_freq; l++)
+                s->h[l + i * s->n_freq] =
+                    s->ref_node[i] <= dead
+                        ? 1e-3 * (ema_test_randn(&st) + I * ema_test_randn(&st))
+                        : 1e-3 * s->h[l + (i - 2) * s->n_freq];
+        }
+        ema_identify_config c = ema_identify_config_default();
+        c.modal.band_hz[0] = 20;
+        c.modal.band_hz[1] = 320;
+        ema_identify_result res;
+        ema_error err;
+        assert_int_equal(ema_identify(s, &c, &res, &err), EMA_OK);
+        size_t n_noise = 0, n_excl = 0;
+        for (size_t i = 0; i < s->n_frf; i++) {
+            n_noise += res.screen[i].verdict == EMA_FRF_NOISE;
+            n_excl += res.excluded[i];
+        }
+        assert_int_equal(n_noise, (size_t)dead);
+        const ema_mode_set *ms = res.modes;
+        if (2 * dead >= RING) {
+            assert_int_equal(n_excl, RING);
+            assert_int_equal(ms->n_excluded_frfs, RING);
+            size_t rows = 0;
+            for (size_t i = 0; i < ms->n_excluded_frfs; i++)
+                rows += strcmp(ms->excluded_frfs[i].reason, "row") == 0;
+            assert_int_equal(rows, RING - dead);
+            assert_int_equal(ms->n_excluded_dofs, 1);
+        } else {
+            assert_int_equal(n_excl, 0);
+            assert_int_equal(ms->n_excluded_frfs, 0);
+            assert_int_equal(res.used->n_frf, 3 * RING);
+        }
+        assert_string_equal(ms->route, "wavenumber");
+        ema_identify_result_free(&res);
+        ema_frf_set_free(s);
+    }
+}
+
+static void routes(void **state)
+{
+    (void)state;
+    ema_frf_set *s = ring_test(45, 5);
+    ema_identify_config c = ema_identify_config_default();
+    c.modal.band_hz[0] = 20;
+    c.modal.band_hz[1] = 320;
+    ema_identify_result res;
+    ema_error err;
+    /* no angles: the whole set, and the note says why */
+    size_t np = s->n_points;
+    s->n_points = 0;
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_OK);
+    assert_string_equal(res.modes->route, "whole-set");
+    assert_string_equal(res.modes->method, "lsce");
+    assert_non_null(strstr(res.note, "no point angles"));
+    ema_identify_result_free(&res);
+    c.route = EMA_ROUTE_WAVENUMBER;
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "no point angles"));
+    s->n_points = np;
+    /* a manual selection is on the whole set */
+    double sel[2] = {62, 128};
+    c.route = EMA_ROUTE_AUTO;
+    c.select_hz = sel;
+    c.n_select = 2;
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_OK);
+    assert_string_equal(res.modes->route, "whole-set");
+    assert_int_equal(res.modes->n_modes, 2);
+    ema_identify_result_free(&res);
+    c.route = EMA_ROUTE_WAVENUMBER;
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_EINVAL);
+    /* nothing alive */
+    c = ema_identify_config_default();
+    memset(s->h, 0, s->n_freq * s->n_frf * sizeof *s->h);
+    assert_int_equal(ema_identify(s, &c, &res, &err), EMA_EINVAL);
+    assert_non_null(strstr(err.detail, "every one of the 36 FRFs"));
+    ema_frf_set_free(s);
+}
+
+/* The uncertainty against the known poles on the whole set by LSCE (30 dB) and per wavenumber
+ * by pLSCF (30 dB): over six noise seeds the error lies within 3 sigma for all but a few
+ * (mode, seed) pairs and within 1 sigma for most, and sigma is not so large that it says
+ * nothing (the median error is at least a tenth of sigma). */
+static void uncertainty_covers_the_error(void **state)
+{
+    (void)state;
+    for (int route = EMA_ROUTE_WAVENUMBER; route <= EMA_ROUTE_WHOLE_SET; route++) {
+        size_t total = 0, in3 = 0, in1 = 0;
+        double z[6 * RING_MODES];
+        for (uint64_t seed = 1; seed <= 6; seed++) {
+            ema_frf_set *s = ring_test(30, seed * 104729);
+            ema_identify_config c = ema_identify_config_default();
+            c.modal.band_hz[0] = 20;
+            c.modal.band_hz[1] = 320;
+            c.route = route;
+            ema_identify_result res;
+            ema_error err;
+            assert_int_equal(ema_identify(s, &c, &res, &err), EMA_OK);
+            for (size_t r = 0; r < RING_MODES; r++) {
+                size_t k = match(res.modes, r);
+                if (k == SIZE_MAX ||
+                    fabs(res.modes->modes[k].frequency_hz / ring_f[r] - 1) > 0.002)
+                    continue; /* not found: nothing to cover */
+                const ema_mode *m = &res.modes->modes[k];
+                double e = fabs(m->frequency_hz - ring_f[r]);
+                assert_true(isfinite(m->frequency_uncertainty_hz));
+                assert_true(m->frequency_uncertainty_hz > 0);
+                z[total++] = e / m->frequency_uncertainty_hz;
+                in3 += e <= 3 * m->frequency_uncertainty_hz;
+                in1 += e <= m->frequency_uncertainty_hz;
+            }
+            ema_identify_result_free(&res);
+            ema_frf_set_free(s);
+        }
+        /* median of z */
+        for (size_t i = 1; i < total; i++)
+            for (size_t j = i; j > 0 && z[j] < z[j - 1]; j--) {
+                double t = z[j];
+                z[j] = z[j - 1];
+                z[j - 1] = t;
+            }
+        print_message("# %s: %zu modes found, %zu within 1 sigma, %zu within 3 sigma, median "
+                      "error %.2f sigma\n", route == EMA_ROUTE_WAVENUMBER ? "per wavenumber"
+                                                                          : "whole set",
+                      total, in1, in3, z[total / 2]);
+        assert_true(total >= 4 * 6);
+        assert_true(in3 >= total - total / 20);
+        assert_true(2 * in1 >= total);
+        assert_true(z[total / 2] > 0.05);
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(zero_rim),
+        cmocka_unit_test(noise_rows),
+        cmocka_unit_test(routes),
+        cmocka_unit_test(uncertainty_covers_the_error),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
