@@ -286,6 +286,37 @@ static void degenerate_data(void **state)
     done_with(path);
 }
 
+/* The right axis of a stabilization diagram: the summed |H| over the band shown sits in the lower
+ * 55 % of the axis (under the legend, clear of the dense markers of the highest orders), with
+ * its whole range visible; values outside the band do not stretch the axis. The sum of |H| of a
+ * virtual tire test spans 0.12..19 over 20-320 Hz; before, the axis ran to 1.06 times the
+ * largest value in log scale, so the curve ran along the top where the legend and the markers
+ * of the highest orders hide it. */
+static void log_limits_of_a_curve(void **state)
+{
+    (void)state;
+    enum { N = 601 };
+    double x[N], y[N], lo, hi;
+    for (int i = 0; i < N; i++) {
+        x[i] = 20 + 0.5 * i;
+        y[i] = 0.12 * pow(19 / 0.12, sin(M_PI * i / (2.0 * (N - 1))));
+    }
+    y[0] = 500; /* outside the band shown */
+    ema_plot_log_limits(x, y, N, 20.25, 320, 0.55, 4, &lo, &hi);
+    double a = log10(lo), b = log10(hi);
+    assert_true(lo <= 0.12 && lo > 0.09); /* a 4 % margin below the smallest */
+    assert_close((log10(19.0) - a) / (b - a), 0.55, 0.01, 0);
+    /* at most max_decades below the largest value */
+    ema_plot_log_limits(x, y, N, 20.25, 320, 1, 1, &lo, &hi);
+    assert_true(lo >= 1.9 * 0.9 && lo < 1.9);
+    assert_close(log10(hi), log10(19.0), 0, 1e-9);
+    /* no positive value: automatic limits */
+    for (int i = 0; i < N; i++)
+        y[i] = -1;
+    ema_plot_log_limits(x, y, N, NAN, NAN, 0.7, 4, &lo, &hi);
+    assert_true(isnan(lo) && isnan(hi));
+}
+
 int main(void)
 {
     if (!ema_plot_available()) {
@@ -298,6 +329,7 @@ int main(void)
         cmocka_unit_test(heatmap_files),
         cmocka_unit_test(errors_leave_nothing),
         cmocka_unit_test(degenerate_data),
+        cmocka_unit_test(log_limits_of_a_curve),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -613,3 +613,32 @@ int ema_plot_available(void)
 }
 
 #endif
+
+void ema_plot_log_limits(const double *x, const double *y, size_t n, double xlo, double xhi,
+                         double fill, double max_decades, double *lo, double *hi)
+{
+    double a = INFINITY, b = 0;
+    for (size_t i = 0; i < n; i++) {
+        if ((isfinite(xlo) && !(x[i] >= xlo)) || (isfinite(xhi) && !(x[i] <= xhi)))
+            continue;
+        if (isfinite(y[i]) && y[i] > 0) {
+            a = fmin(a, y[i]);
+            b = fmax(b, y[i]);
+        }
+    }
+    *lo = *hi = NAN;
+    if (!(b > 0))
+        return;
+    if (!(fill > 0 && fill <= 1))
+        fill = 1;
+    if (!(max_decades > 0))
+        max_decades = 6;
+    double l0 = fmax(log10(a), log10(b) - max_decades), l1 = log10(b);
+    if (!(l1 - l0 > 1e-3)) /* a flat curve: one decade around it */
+        l0 = l1 - 0.5, l1 += 0.5;
+    double margin = 0.04 * (l1 - l0);
+    l0 -= margin;
+    double top = l0 + (l1 - l0) / fill;
+    *lo = pow(10, l0);
+    *hi = pow(10, top);
+}

@@ -309,7 +309,8 @@ ema_status ema_rp_draw_stab(const char *path, void *vctx, ema_error *err)
         pan.xmin = pan.xmax = NAN;
     pan.ymin = 0;
     pan.ymax = omax + 1;
-    pan.y2min = pan.y2max = NAN;
+    /* the curve below the legend, over the band shown */
+    ema_plot_log_limits(fx, mif, n, pan.xmin, pan.xmax, 0.55, 4, &pan.y2min, &pan.y2max);
     pan.series = ser;
     pan.n_series = 5 + nm;
     st = ema_plot_panels(path, &pan, 1, 1200, 720, err);

@@ -87,6 +87,15 @@ EMA_API ema_status ema_plot_heatmap(const char *path, const char *title, const d
                                     const char *ylabel, int annotate, int width_px,
                                     int height_px, ema_error *err);
 
+/* Limits lo < hi of a logarithmic axis that show the positive values y[i] with x[i] in
+ * [xlo, xhi] (NaN bounds: every x) in the lower fill fraction of the axis, 0 < fill <= 1 (a
+ * curve drawn over markers, kept below a legend at the top), reaching down at most max_decades
+ * decades below the largest value. Without a positive value: lo = hi = NaN (automatic limits).
+ * Works without PLplot. */
+EMA_API void ema_plot_log_limits(const double *x, const double *y, size_t n, double xlo,
+                                 double xhi, double fill, double max_decades, double *lo,
+                                 double *hi);
+
 /* Non-zero when the library was built with PLplot (plots can be drawn). */
 EMA_API int ema_plot_available(void);
 
