@@ -339,9 +339,9 @@ rewrite_data() {
     { print }' "$B/frf.uff"
 }
 rewrite_data zero > "$T/zero.uff"
-uff_case "all-zero FRFs" 1 "no physical pole" "$T/zero.uff"
+uff_case "all-zero FRFs" 1 "every one of the 2 FRFs is zero, constant or at the noise floor" "$T/zero.uff"
 rewrite_data noise > "$T/noise.uff"
-uff_case "FRFs of pure noise" 1 "no cluster of stable poles" "$T/noise.uff"
+uff_case "FRFs of pure noise" 1 "every one of the 2 FRFs is zero, constant or at the noise floor" "$T/noise.uff"
 
 # ---------------------------------------------------------------- modes files (ema mac)
 # modes_case NAME RC FRAGMENT SED_SCRIPT: ema mac on an edited copy of a predicted mode set.
