@@ -31,13 +31,15 @@ static void usage(FILE *out)
             "  -o, --output DIR      report folder (created if missing), required\n"
             "      --params P.json   ema-tire-1 start parameters of the tire fit (default: the\n"
             "                        GL073A 16.00R20 values)\n"
-            "      --method NAME     pole estimator: lsce (default) or plscf (default with\n"
-            "                        --wavenumber)\n"
+            "      --method NAME     pole estimator: lsce or plscf (default, as ema modes: plscf\n"
+            "                        per wavenumber, lsce on the whole set)\n"
             "      --wavenumber      identify per circumferential harmonic of the ring of impact\n"
-            "                        points (as ema modes --wavenumber)\n"
+            "                        points (the default when the points form a ring); an error\n"
+            "                        without a ring\n"
+            "      --no-wavenumber   identify on the whole set even over a ring\n"
             "      --band LO:HI      modal band, Hz (default: the whole FRF axis)\n"
-            "      --order-max P     highest model order (default: 40 for lsce; for plscf about\n"
-            "                        120 poles at the highest order, as ema modes)\n"
+            "      --order-max P     highest model order (default as ema modes: 60; plscf on\n"
+            "                        the whole set about 120 poles at the highest order)\n"
             "  -j, --threads N       FRF worker threads (default: one per core)\n"
             "  -q, --quiet           no progress, do not print the report's path\n"
             "  -h, --help            this text\n\n"
@@ -137,17 +139,18 @@ static void run_diagnose(const char *dir, const char *campaign, const char *para
 
 int cmd_report(int argc, char **argv)
 {
-    enum { O_PARAMS = 1000, O_METHOD, O_BAND, O_ORDER, O_WAVENUMBER };
+    enum { O_PARAMS = 1000, O_METHOD, O_BAND, O_ORDER, O_WAVENUMBER, O_NO_WAVENUMBER };
     static const struct option opts[] = {
         {"output", required_argument, NULL, 'o'},   {"params", required_argument, NULL, O_PARAMS},
         {"method", required_argument, NULL, O_METHOD}, {"band", required_argument, NULL, O_BAND},
         {"order-max", required_argument, NULL, O_ORDER},
         {"wavenumber", no_argument, NULL, O_WAVENUMBER},
+        {"no-wavenumber", no_argument, NULL, O_NO_WAVENUMBER},
         {"threads", required_argument, NULL, 'j'},  {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},           {NULL, 0, NULL, 0}};
     ema_report_config cfg;
     ema_report_config_default(&cfg);
-    int quiet = 0, method_given = 0, c;
+    int quiet = 0, c;
     char *end;
     optind = 1;
     while ((c = getopt_long(argc, argv, "o:j:qh", opts, NULL)) != -1) {
@@ -158,9 +161,9 @@ int cmd_report(int argc, char **argv)
             if (strcmp(optarg, "lsce") && strcmp(optarg, "plscf"))
                 return cli_usage(CMD, "--method %s: expected lsce or plscf", optarg);
             cfg.method = optarg;
-            method_given = 1;
             break;
         case O_WAVENUMBER: cfg.wavenumber = 1; break;
+        case O_NO_WAVENUMBER: cfg.whole_set = 1; break;
         case O_BAND:
             if (cli_parse_range(optarg, &cfg.band_hz[0], &cfg.band_hz[1]) ||
                 !(cfg.band_hz[0] >= 0) || !(cfg.band_hz[1] > cfg.band_hz[0]))
@@ -192,8 +195,8 @@ int cmd_report(int argc, char **argv)
     if (strcmp(cfg.out_dir, "-") == 0)
         return cli_usage(CMD, "-o needs a folder, not stdout");
     cfg.campaign_path = argv[optind];
-    if (cfg.wavenumber && !method_given)
-        cfg.method = "plscf";
+    if (cfg.wavenumber && cfg.whole_set)
+        return cli_usage(CMD, "--wavenumber and --no-wavenumber: choose one");
     if (!ema_plot_available()) {
         cli_error(CMD, "built without PLplot: the report's plots cannot be drawn");
         return EXIT_RUNTIME;

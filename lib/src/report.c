@@ -18,7 +18,7 @@
 #include "ema/plot.h"
 #include "ema/tire.h"
 #include "ema/tire_fit.h"
-#include "ema/wavenumber.h"
+#include "ema/identify.h"
 #include "ema/uff.h"
 #include "internal.h"
 #include "json_util.h"
@@ -28,7 +28,6 @@
 void ema_report_config_default(ema_report_config *cfg)
 {
     memset(cfg, 0, sizeof *cfg);
-    cfg->method = "lsce";
 }
 
 void ema_report_log_add(ema_report_log *log, const char *name, int done, const char *note,
@@ -107,54 +106,84 @@ static ema_status write_frf_report(const char *path, const ema_campaign *c,
     return st;
 }
 
-/* Poles of every order with the configured estimator; the order is lowered while the band has
- * too few lines for it. */
-static ema_status run_poles(const ema_frf_set *set, const ema_report_config *cfg,
-                            ema_modal_config *mc, ema_stab_diagram **d, const char **method,
-                            char *note, size_t cap, ema_error *err)
+/* The modes stage's identification (as ema modes): the highest order is lowered by a quarter
+ * at a time while the band has too few lines for it. */
+static ema_status run_identify(const ema_frf_set *set, const ema_report_config *cfg,
+                               ema_identify_result *res, char *note, size_t cap, ema_error *err)
 {
     note[0] = '\0';
-    int plscf = cfg->method && strcmp(cfg->method, "plscf") == 0;
-    ema_status (*poles)(const ema_frf_set *, const ema_modal_config *, ema_stab_diagram **,
-                        ema_error *) = plscf ? ema_plscf_poles : ema_lsce_poles;
-    if (plscf && cfg->order_max == 0)
-        mc->order_max = ema_plscf_default_order_max(set, mc); /* as ema modes */
-    if (mc->order_min > mc->order_max)
-        mc->order_min = mc->order_max;
-    *method = plscf ? "plscf" : "lsce";
-    int asked = mc->order_max;
+    ema_identify_config ic = ema_identify_config_default();
+    ic.modal.band_hz[0] = cfg->band_hz[0];
+    ic.modal.band_hz[1] = cfg->band_hz[1];
+    if (cfg->order_max > 0)
+        ic.modal.order_max = cfg->order_max, ic.order_max_given = 1;
+    ic.method = !cfg->method ? 0 : strcmp(cfg->method, "plscf") == 0 ? 2 : 1;
+    ic.route = cfg->whole_set ? EMA_ROUTE_WHOLE_SET
+               : cfg->wavenumber ? EMA_ROUTE_WAVENUMBER : EMA_ROUTE_AUTO;
     ema_status st;
+    int lowered = 0;
     for (;;) {
-        st = poles(set, mc, d, err);
-        if (st != EMA_EINVAL || mc->order_max <= mc->order_min + 2 ||
+        st = ema_identify(set, &ic, res, err);
+        if (st != EMA_EINVAL || ic.modal.order_max <= ic.modal.order_min + 2 ||
             !(strstr(ema_error_detail(err), "equations") || strstr(ema_error_detail(err), "lines")))
             break;
-        mc->order_max = mc->order_max * 3 / 4;
+        if (!ic.order_max_given && ic.method == 2)
+            ic.modal.order_max = ema_plscf_default_order_max(set, &ic.modal);
+        ic.modal.order_max = ic.modal.order_max * 3 / 4;
+        ic.order_max_given = 1;
+        lowered = 1;
     }
-    if (!st && mc->order_max != asked) {
-        size_t l = strlen(note);
-        snprintf(note + l, cap - l, "Highest model order lowered from %d to %d (too few lines "
-                 "in the band). ", asked, mc->order_max);
-    }
-    return st;
+    if (st)
+        return st;
+    const ema_mode_set *ms = res->modes;
+    size_t l = 0;
+    if (!strcmp(ms->route, "wavenumber"))
+        l += (size_t)snprintf(note + l, cap - l, "Identified per circumferential wavenumber over "
+                              "a ring of %d points. ", ms->ring_points);
+    else
+        l += (size_t)snprintf(note + l, cap - l, "Identified on the whole set%s%s. ",
+                              res->note[0] ? " (" : "", res->note[0] ? res->note : "");
+    if (ms->n_excluded_frfs && l < cap)
+        l += (size_t)snprintf(note + l, cap - l, "%zu FRFs left out (zero, constant or at the "
+                              "noise floor)%s. ", ms->n_excluded_frfs,
+                              ms->n_excluded_dofs ? "; their DOFs have zero shape entries" : "");
+    if (lowered && l < cap)
+        snprintf(note + l, cap - l, "Highest model order lowered to %d (too few lines in the "
+                 "band). ", ic.modal.order_max);
+    return EMA_OK;
 }
 
+/* One row per FRF: its synthesis error over the band, and why it was left out of the
+ * identification (empty if used). An FRF with nothing measured (zero) has no relative error:
+ * empty fields. */
 static ema_status write_synth_errors(const char *path, const ema_frf_set *meas,
-                                     const ema_frf_set *syn, const double *band, ema_error *err)
+                                     const ema_frf_set *syn, const double *band,
+                                     const ema_identify_result *idr, ema_error *err)
 {
     ema_outfile of;
     ema_status st = ema_outfile_open(&of, path, err);
     if (st)
         return st;
-    fprintf(of.fp, "frf,response,reference,error_pct,error_db,frac\n");
+    fprintf(of.fp, "frf,response,reference,error_pct,error_db,frac,excluded\n");
     for (size_t i = 0; i < meas->n_frf; i++) {
         double l2, frac;
-        if ((st = ema_synth_error(meas, syn, i, band, &l2, &frac, err))) {
+        ema_error e2;
+        const char *why = "";
+        if (idr->excluded && idr->excluded[i])
+            why = idr->screen && idr->screen[i].verdict != EMA_FRF_LIVE
+                      ? ema_frf_verdict_name(idr->screen[i].verdict)
+                      : "row";
+        st = ema_synth_error(meas, syn, i, band, &l2, &frac, &e2);
+        if (st && !(why[0] && st == EMA_EINVAL)) {
+            *err = e2;
             ema_outfile_abort(&of);
             return st;
         }
-        fprintf(of.fp, "%zu,%d,%d,%.4f,%.4f,%.6f\n", i + 1, meas->resp_node[i],
-                meas->ref_node[i], 100 * l2, 20 * log10(l2 > 0 ? l2 : 1e-300), frac);
+        if (st)
+            fprintf(of.fp, "%zu,%d,%d,,,,%s\n", i + 1, meas->resp_node[i], meas->ref_node[i], why);
+        else
+            fprintf(of.fp, "%zu,%d,%d,%.4f,%.4f,%.6f,%s\n", i + 1, meas->resp_node[i],
+                    meas->ref_node[i], 100 * l2, 20 * log10(l2 > 0 ? l2 : 1e-300), frac, why);
     }
     return ema_outfile_commit(&of, err);
 }
@@ -294,12 +323,13 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     ema_frf_set *set = NULL, *syn = NULL;
     ema_frf_report *rep = NULL;
     ema_stab_diagram *d = NULL;
-    ema_lsfd_result *fit = NULL;
+    ema_identify_result idr;
+    memset(&idr, 0, sizeof idr);
+    double *lower = NULL;
     ema_mode_set *ms = NULL, *model = NULL, *model_band = NULL;
     ema_mac_result *mac = NULL, *xmac = NULL;
     ema_tire_measured *meas = NULL;
     ema_tire_fit_result *tf = NULL;
-    double complex *lam = NULL;
     ema_error e2;
     ema_status st;
 
@@ -329,32 +359,23 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     /* ---- modes ---- */
     t0 = now_s();
     progress(cfg, "modes", 0.4);
-    ema_modal_config mc = ema_modal_config_default();
-    mc.band_hz[0] = cfg->band_hz[0];
-    mc.band_hz[1] = cfg->band_hz[1];
-    mc.order_max = cfg->order_max > 0 ? cfg->order_max : 40;
-    const char *method = "lsce";
-    note[0] = '\0';
-    if (cfg->wavenumber) {
-        /* every harmonic is a one-reference set: the default orders of ema modes --wavenumber */
-        ema_wavenumber_config wc = ema_wavenumber_config_default();
-        wc.plscf = cfg->method && strcmp(cfg->method, "plscf") == 0;
-        method = wc.plscf ? "plscf" : "lsce";
-        mc.order_max = cfg->order_max > 0 ? cfg->order_max : 60;
-        if ((st = ema_wavenumber_modes(set, &mc, NULL, &wc, &ms, &d, &fit, err)))
-            goto modal_fail;
-        snprintf(note, sizeof note, "Identified per circumferential wavenumber. ");
-    } else {
-        if ((st = run_poles(set, cfg, &mc, &d, &method, note, sizeof note, err)))
-            goto modal_fail;
-        size_t n_sel = 0;
-        if ((st = ema_stab_select(d, NULL, &lam, &n_sel, err)))
-            goto modal_fail;
-        progress(cfg, "modes", 0.55);
-        if ((st = ema_lsfd_fit(set, mc.band_hz, lam, n_sel, 1, &fit, err)) ||
-            (st = ema_modal_modes(set, fit, method, &ms, err)))
-            goto modal_fail;
+    if ((st = run_identify(set, cfg, &idr, note, sizeof note, err)))
+        goto modal_fail;
+    ms = idr.modes;
+    d = idr.diagram;
+    idr.modes = NULL;
+    idr.diagram = NULL;
+    /* the residuals of the FRFs used, zero for those left out */
+    if (!(lower = ema_calloc(2 * set->n_frf, sizeof *lower))) {
+        st = ema_fail(err, EMA_ENOMEM, "report: out of memory");
+        goto done;
     }
+    for (size_t i = 0, j = 0; i < set->n_frf; i++)
+        if (!idr.excluded[i]) {
+            lower[i] = idr.fit->lower[j];
+            lower[set->n_frf + i] = idr.fit->upper[j];
+            j++;
+        }
     /* Family and wavenumber of each mode from its shape (tread DFT, sidewall phase; folded
      * wavenumbers above N/2 told apart by frequency). */
     int n_classified = (int)ema_tire_modes_classify(ms);
@@ -367,7 +388,7 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     {
         size_t l = strlen(note);
         snprintf(note + l, sizeof note - l, "%zu modes (orders %d..%d, %zu poles); %d classified "
-                 "into family and n", ms->n_modes, mc.order_min, mc.order_max, d->n_poles,
+                 "into family and n", ms->n_modes, d->order_min, d->order_max, d->n_poles,
                  n_classified);
     }
     ema_report_log_add(log, "modes", 1, note, "modes.json stabilization.csv", now_s() - t0);
@@ -376,12 +397,12 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
     t0 = now_s();
     progress(cfg, "synth", 0.6);
     double band[2] = {ms->band_hz[0], ms->band_hz[1]};
-    if ((st = ema_synth_frf(ms, NULL, set, fit->lower, fit->upper, &syn, &e2)) == EMA_OK) {
+    if ((st = ema_synth_frf(ms, NULL, set, lower, lower + set->n_frf, &syn, &e2)) == EMA_OK) {
         ema_rp_join(path, sizeof path, dir, "synth.uff");
         if ((st = ema_uff_write_frf_set(path, syn, 0, err)))
             goto done;
         ema_rp_join(path, sizeof path, dir, "synth-errors.csv");
-        if ((st = write_synth_errors(path, set, syn, band, err)))
+        if ((st = write_synth_errors(path, set, syn, band, &idr, err)))
             goto done;
         ema_report_log_add(log, "synth", 1, "all modes with the fitted residuals",
                            "synth.uff synth-errors.csv", now_s() - t0);
@@ -470,7 +491,8 @@ ema_status ema_report_run(const ema_report_config *cfg, ema_report_log *log, ema
 modal_fail:
     ema_error_prefix(err, "%s", cfg->campaign_path);
 done:
-    free(lam);
+    free(lower);
+    ema_identify_result_free(&idr);
     ema_tire_fit_result_free(tf);
     ema_tire_measured_free(meas);
     ema_mac_result_free(mac);
@@ -478,7 +500,6 @@ done:
     ema_mode_set_free(model);
     ema_mode_set_free(model_band);
     ema_mode_set_free(ms);
-    ema_lsfd_result_free(fit);
     ema_stab_diagram_free(d);
     ema_frf_set_free(syn);
     ema_frf_set_free(set);

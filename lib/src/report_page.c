@@ -329,26 +329,80 @@ static const char *frf_unit(ema_frf_type t)
     return t == EMA_FRF_ACCELERANCE ? "(m/s^2)/N" : t == EMA_FRF_MOBILITY ? "(m/s)/N" : "m/N";
 }
 
+/* The synthesis error of the FRFs the modes were identified from (the FRFs left out as zero,
+ * constant or at the noise floor would dominate a mean of relative errors: a noise-only FRF is
+ * 100 % off whatever the modes), and the left-out ones named, per response when all of a
+ * response's FRFs are. */
+static void synth_error_summary(FILE *fp, const csv *serr)
+{
+    int ce = ema_rp_csv_col(serr, "error_pct"), cx = ema_rp_csv_col(serr, "excluded");
+    int cr = ema_rp_csv_col(serr, "response"), cf = ema_rp_csv_col(serr, "reference");
+    double worst = 0, sum = 0;
+    size_t used = 0, left = 0;
+    for (size_t i = 0; i < serr->n_rows && ce >= 0; i++) {
+        if (cx >= 0 && serr->rows[i][cx][0]) {
+            left++;
+            continue;
+        }
+        double e = ema_rp_cell_num(serr->rows[i][ce]);
+        if (!isfinite(e))
+            continue;
+        sum += e;
+        used++;
+        if (e > worst)
+            worst = e;
+    }
+    fprintf(fp, "<p>Synthesis error over the modal band (synth-errors.csv): worst %.2f %%, "
+            "mean %.2f %% over the %zu FRFs the modes were identified from", worst,
+            used ? sum / (double)used : 0.0, used);
+    if (left && cr >= 0 && cf >= 0) {
+        fprintf(fp, "; %zu FRFs left out of the identification and of the mean:", left);
+        unsigned char *done = calloc(serr->n_rows, 1);
+        int first = 1;
+        for (size_t i = 0; done && i < serr->n_rows; i++) {
+            if (done[i] || !serr->rows[i][cx][0])
+                continue;
+            const char *resp = serr->rows[i][cr];
+            size_t all = 0, out = 0;
+            for (size_t j = 0; j < serr->n_rows; j++)
+                if (strcmp(serr->rows[j][cr], resp) == 0) {
+                    all++;
+                    out += serr->rows[j][cx][0] != 0;
+                }
+            fputs(first ? " " : "; ", fp);
+            first = 0;
+            if (out == all && all > 1) {
+                fputs("response ", fp);
+                esc(fp, resp);
+                fprintf(fp, " (all %zu, ", all);
+                esc(fp, serr->rows[i][cx]);
+                fputc(')', fp);
+                for (size_t j = 0; j < serr->n_rows; j++)
+                    if (strcmp(serr->rows[j][cr], resp) == 0)
+                        done[j] = 1;
+            } else {
+                esc(fp, resp);
+                fputc('/', fp);
+                esc(fp, serr->rows[i][cf]);
+                fputs(" (", fp);
+                esc(fp, serr->rows[i][cx]);
+                fputc(')', fp);
+                done[i] = 1;
+            }
+        }
+        free(done);
+    }
+    fputs(".</p>\n", fp);
+}
+
 static ema_status sec_frf(FILE *fp, const char *dir, const ema_frf_set *meas,
                           const ema_frf_set *syn, const csv *serr, ema_error *err)
 {
     fputs("<h2 id=\"frf\">Frequency response functions</h2>\n", fp);
     if (!syn)
         note_box(fp, "No synthesised FRFs (synthesis stage skipped): measured FRFs only.");
-    if (serr) {
-        int ce = ema_rp_csv_col(serr, "error_pct"), cf = ema_rp_csv_col(serr, "frac");
-        double worst = 0, sum = 0;
-        for (size_t i = 0; i < serr->n_rows && ce >= 0; i++) {
-            double e = ema_rp_cell_num(serr->rows[i][ce]);
-            sum += e;
-            if (e > worst)
-                worst = e;
-        }
-        (void)cf;
-        fprintf(fp, "<p>Synthesis error over the modal band (synth-errors.csv): worst %.2f %%, "
-                "mean %.2f %% over %zu FRFs.</p>\n", worst,
-                serr->n_rows ? sum / (double)serr->n_rows : 0.0, serr->n_rows);
-    }
+    if (serr)
+        synth_error_summary(fp, serr);
     size_t pick[16];
     size_t n = choose_frfs(meas, 3, pick);
     for (size_t k = 0; k < n; k++) {

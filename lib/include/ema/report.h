@@ -13,17 +13,20 @@ typedef struct ema_report_config {
     const char *out_dir;       /* folder of the stage files and index.html (must exist), required */
     const char *params_path;   /* ema-tire-1 start parameters of the tire fit and the model, or
                                   NULL for the GL073A defaults */
-    const char *method;        /* pole estimator: "lsce" (default) or "plscf" (LSCE is used, with
-                                  a note, when pLSCF is not part of the build) */
+    const char *method;        /* pole estimator: "lsce", "plscf", or NULL (default): as ema
+                                  modes, pLSCF per wavenumber and LSCE on the whole set */
     int wavenumber;            /* 1: identify per circumferential wavenumber
-                                  (ema_wavenumber_modes, with method's estimator) when the
-                                  campaign's roving points form a ring; 0 (default): the whole set */
+                                  (ema_wavenumber_modes, with method's estimator), an error when
+                                  the campaign's points form no ring; 0 (default): per wavenumber
+                                  when they do (ema_identify), else the whole set */
     double band_hz[2];         /* modal band, Hz; {0, 0} = the whole FRF axis */
     int order_max;             /* highest model order, 2..2000, or 0 (default) for automatic:
-                                  40 for LSCE, about 120 poles at the highest order for pLSCF
-                                  (as ema modes); lowered step by step (with a note) when the
-                                  band has too few lines for it */
+                                  as ema modes (60; for pLSCF on the whole set about 120 poles
+                                  at the highest order); lowered step by step (with a note) when
+                                  the band has too few lines for it */
     int n_threads;             /* FRF workers, 0 = one per core */
+    int whole_set;             /* 1: identify on the whole set even when the points form a ring
+                                  (ema modes --no-wavenumber); 0 (default) */
     void (*progress)(void *ctx, const char *stage, double fraction); /* may be NULL; stage name
                                   and the fraction of the whole run done, 0..1 */
     void *progress_ctx;
