@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include "ema_test.h"
 #include "ema.h"
+#include "identify_private.h"
 
 #define TWO_PI 6.283185307179586
 #define RING 12
@@ -296,6 +297,70 @@ static void uncertainty_covers_the_error(void **state)
     }
 }
 
+/* One mode found twice (two poles 0.1 % apart for a mode of 4 % damping, as a split cluster
+ * gives): the LSFD of the pair is ill-conditioned and both get an uncertainty far above their
+ * distance, so they are merged into one pole, which then lies on the mode. Two modes 1 % apart
+ * (inside each other's half-power bandwidth at 2 %) that the data do resolve are not merged. */
+static void duplicate_poles_merged(void **state)
+{
+    (void)state;
+    static const double f[3] = {100.0, 101.0, 150.0}, z[3] = {0.02, 0.02, 0.04};
+    static const double a[2][3] = {{1.0, 0.6, 0.8}, {0.5, -0.9, 0.7}};
+    ema_frf_set *s = NULL;
+    assert_int_equal(ema_frf_set_alloc(&s, 1201, 2, 0, NULL), EMA_OK);
+    s->f0_hz = 50;
+    s->df_hz = 0.125;
+    s->type = EMA_FRF_RECEPTANCE;
+    double complex lam[3];
+    for (int r = 0; r < 3; r++)
+        lam[r] = TWO_PI * f[r] * (-z[r] + I * sqrt(1 - z[r] * z[r]));
+    uint64_t st = 31;
+    for (size_t i = 0; i < 2; i++) {
+        s->resp_node[i] = (int)i + 1;
+        s->ref_node[i] = 1;
+        double pw = 0;
+        for (size_t l = 0; l < s->n_freq; l++) {
+            double complex iw = I * TWO_PI * ema_frf_set_freq(s, l), h = 0;
+            for (int r = 0; r < 3; r++) {
+                double complex R = a[i][r] / (2 * I * cimag(lam[r]));
+                h += R / (iw - lam[r]) + conj(R) / (iw - conj(lam[r]));
+            }
+            s->h[l + i * s->n_freq] = h;
+            pw += creal(h * conj(h));
+        }
+        double sd = sqrt(pw / (double)s->n_freq) * 1e-2 / sqrt(2.0); /* 40 dB */
+        for (size_t l = 0; l < s->n_freq; l++)
+            s->h[l + i * s->n_freq] += sd * (ema_test_randn(&st) + I * ema_test_randn(&st));
+    }
+    double band[2] = {60, 190};
+    ema_lsfd_result *fit;
+    ema_pole_uncertainty_result *u;
+    size_t merged, n = 3;
+    double complex p[4] = {lam[0], lam[1], lam[2]};
+    ema_error err;
+    assert_int_equal(ema_identify_fit_poles(s, band, p, &n, 1, NULL, &fit, &u, &merged, &err),
+                     EMA_OK);
+    assert_int_equal(merged, 0);
+    assert_int_equal(n, 3);
+    assert_true(u[0].frequency_hz < 0.1 && u[1].frequency_hz < 0.1);
+    ema_lsfd_result_free(fit);
+    free(u);
+    p[0] = lam[0], p[1] = lam[1], p[2] = lam[2] * 0.9995, p[3] = lam[2] * 1.0005;
+    n = 4;
+    assert_int_equal(ema_identify_fit_poles(s, band, p, &n, 1, NULL, &fit, &u, &merged, &err),
+                     EMA_OK);
+    assert_int_equal(merged, 1);
+    assert_int_equal(n, 3);
+    assert_int_equal(fit->n_modes, 3);
+    assert_close(cabs(p[2]) / TWO_PI, 150.0, 1e-5, 0);
+    assert_close(cabs(fit->residue[0 + 2 * 2]), /* FRF 0, mode 2: the analytic residue */
+                 a[0][2] / (2 * cimag(lam[2])), 0.01, 0);
+    print_message("# merged: %.4f Hz, sigma %.4f Hz\n", cabs(p[2]) / TWO_PI, u[2].frequency_hz);
+    ema_lsfd_result_free(fit);
+    free(u);
+    ema_frf_set_free(s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -303,6 +368,7 @@ int main(void)
         cmocka_unit_test(noise_rows),
         cmocka_unit_test(routes),
         cmocka_unit_test(uncertainty_covers_the_error),
+        cmocka_unit_test(duplicate_poles_merged),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -8,6 +8,7 @@
 
 #include "ema/identify.h"
 #include "ema/wavenumber.h"
+#include "identify_private.h"
 #include "internal.h"
 #include "modal_private.h"
 
@@ -206,27 +207,40 @@ static ema_status whole_set(const ema_identify_config *c, ema_identify_result *r
     } else if ((st = ema_stab_select(res->diagram, NULL, &lam, &n, err))) {
         return st;
     }
-    st = ema_lsfd_fit(set, mc.band_hz, lam, n, c->residuals, &res->fit, err);
+    ema_pole_uncertainty_result *u = NULL;
+    size_t merged = 0;
+    if (c->uncertainty && !(c->select_hz && c->n_select))
+        st = ema_identify_fit_poles(set, mc.band_hz, lam, &n, c->residuals, res->diagram,
+                                    &res->fit, &u, &merged, err);
+    else
+        st = ema_lsfd_fit(set, mc.band_hz, lam, n, c->residuals, &res->fit, err);
     free(lam);
-    if (st || (st = ema_modal_modes(set, res->fit, plscf ? "plscf" : "lsce", &res->modes, err)))
+    if (st || (st = ema_modal_modes(set, res->fit, plscf ? "plscf" : "lsce", &res->modes, err))) {
+        free(u);
         return st;
+    }
     ema_strlcpy(res->modes->route, "whole-set", sizeof res->modes->route);
     if (!c->uncertainty)
         return EMA_OK;
-    ema_pole_uncertainty_result *u = ema_calloc(n, sizeof *u);
-    size_t *idx = ema_calloc(n, sizeof *idx);
-    if (!u || !idx) {
-        free(u), free(idx);
+    if (!u) { /* a manual selection: the poles as picked, none merged */
+        if (!(u = ema_calloc(n, sizeof *u)))
+            return ema_fail(err, EMA_ENOMEM, "out of memory");
+        if ((st = ema_pole_uncertainty(set, res->fit, res->diagram, c->residuals, u, err))) {
+            free(u);
+            return st;
+        }
+    }
+    size_t *idx = ema_calloc(n ? n : 1, sizeof *idx);
+    if (!idx) {
+        free(u);
         return ema_fail(err, EMA_ENOMEM, "out of memory");
     }
-    if ((st = ema_pole_uncertainty(set, res->fit, res->diagram, c->residuals, u, err)) == 0) {
-        mode_to_pole(res->fit, set->exp_window_tau_s, idx);
-        for (size_t k = 0; k < res->modes->n_modes && k < n; k++) {
-            const ema_pole_uncertainty_result *e = &u[idx[k]];
-            ema_mode *m = &res->modes->modes[k];
-            m->frequency_uncertainty_hz = isfinite(e->frequency_hz) ? e->frequency_hz : NAN;
-            m->damping_uncertainty = isfinite(e->damping) ? e->damping : NAN;
-        }
+    mode_to_pole(res->fit, set->exp_window_tau_s, idx);
+    for (size_t k = 0; k < res->modes->n_modes && k < n; k++) {
+        const ema_pole_uncertainty_result *e = &u[idx[k]];
+        ema_mode *m = &res->modes->modes[k];
+        m->frequency_uncertainty_hz = isfinite(e->frequency_hz) ? e->frequency_hz : NAN;
+        m->damping_uncertainty = isfinite(e->damping) ? e->damping : NAN;
     }
     free(u), free(idx);
     return st;

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "ema/identify.h"
+#include "identify_private.h"
 #include "internal.h"
 #include "modal_private.h"
 
@@ -344,4 +345,56 @@ done:
     free(A), free(tau), free(D), free(r), free(G), free(g), free(Wj), free(Wd);
     free(dj), free(Cj), free(iw);
     return st;
+}
+
+ema_status ema_identify_fit_poles(const ema_frf_set *set, const double *band_hz,
+                                  double complex *lam, size_t *n, int residuals,
+                                  const ema_stab_diagram *d, ema_lsfd_result **fit,
+                                  ema_pole_uncertainty_result **unc, size_t *merged,
+                                  ema_error *err)
+{
+    *fit = NULL;
+    *unc = NULL;
+    *merged = 0;
+    for (;;) {
+        ema_status st = ema_lsfd_fit(set, band_hz, lam, *n, residuals, fit, err);
+        if (st)
+            return st;
+        ema_pole_uncertainty_result *u = ema_calloc(*n ? *n : 1, sizeof *u);
+        if (!u) {
+            ema_lsfd_result_free(*fit);
+            *fit = NULL;
+            return ema_fail(err, EMA_ENOMEM, "out of memory");
+        }
+        if ((st = ema_pole_uncertainty(set, *fit, d, residuals, u, err))) {
+            free(u);
+            ema_lsfd_result_free(*fit);
+            *fit = NULL;
+            return st;
+        }
+        /* the closest pair of neighbours that the data cannot tell apart */
+        size_t best = SIZE_MAX;
+        double bd = INFINITY;
+        for (size_t r = 0; r + 1 < *n; r++) {
+            double complex a = ema_modal_unwindow(lam[r], set->exp_window_tau_s);
+            double complex b = ema_modal_unwindow(lam[r + 1], set->exp_window_tau_s);
+            double fa = cabs(a) / TWO_PI, fb = cabs(b) / TWO_PI, dist = fabs(fb - fa);
+            double hb = fmin(-creal(a), -creal(b)) / TWO_PI; /* zeta f, Hz */
+            double sg = fmin(isfinite(u[r].frequency_hz) ? u[r].frequency_hz : INFINITY,
+                             isfinite(u[r + 1].frequency_hz) ? u[r + 1].frequency_hz : INFINITY);
+            if (dist < hb && dist < sg && dist < bd)
+                bd = dist, best = r;
+        }
+        if (best == SIZE_MAX) {
+            *unc = u;
+            return EMA_OK;
+        }
+        free(u);
+        ema_lsfd_result_free(*fit);
+        *fit = NULL;
+        lam[best] = 0.5 * (lam[best] + lam[best + 1]);
+        memmove(lam + best + 1, lam + best + 2, (*n - best - 2) * sizeof *lam);
+        (*n)--;
+        (*merged)++;
+    }
 }

@@ -7,6 +7,7 @@
 
 #include "ema/identify.h"
 #include "ema/wavenumber.h"
+#include "identify_private.h"
 #include "internal.h"
 #include "modal_private.h"
 
@@ -432,29 +433,25 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
         }
         if (st || (diagram && (st = diagram_append(&all, d, ch, err))))
             goto done;
-        if ((st = ema_lsfd_fit(ch->frf, mc.band_hz, lam, n, wc.residuals, &cfit[c], err))) {
+        ema_pole_uncertainty_result *u = NULL;
+        if (wc.uncertainty) {
+            size_t merged = 0;
+            st = ema_identify_fit_poles(ch->frf, mc.band_hz, lam, &n, wc.residuals, d, &cfit[c],
+                                        &u, &merged, err);
+        } else {
+            st = ema_lsfd_fit(ch->frf, mc.band_hz, lam, n, wc.residuals, &cfit[c], err);
+        }
+        if (st) {
             ema_error_prefix(err, "wavenumber %d (%s)", ch->n, ch->sine ? "sin" : "cos");
             goto done;
         }
         wpole *g = realloc(wp, (n_wp + n) * sizeof *g);
         if (!g) {
+            free(u);
             st = ema_fail(err, EMA_ENOMEM, "wavenumber modes: out of memory");
             goto done;
         }
         wp = g;
-        ema_pole_uncertainty_result *u = NULL;
-        if (wc.uncertainty) {
-            u = ema_calloc(n, sizeof *u);
-            if (!u) {
-                st = ema_fail(err, EMA_ENOMEM, "wavenumber modes: out of memory");
-                goto done;
-            }
-            if ((st = ema_pole_uncertainty(ch->frf, cfit[c], d, wc.residuals, u, err))) {
-                free(u);
-                ema_error_prefix(err, "wavenumber %d (%s)", ch->n, ch->sine ? "sin" : "cos");
-                goto done;
-            }
-        }
         ema_stab_diagram_free(d);
         d = NULL;
         for (size_t r = 0; r < n; r++) {
