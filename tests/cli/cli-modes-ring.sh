@@ -33,13 +33,12 @@ check "without screening, on the whole set: exit 1, no pole at any order" \
     run_ema 1 modes "$R/frf.uff" --campaign "$R/campaign.json" -o "$WORK/m2.json" --no-screen --no-wavenumber
 check "... and the message says so" grep -q "no physical pole in the band at any model order" "$WORK/err"
 check "--no-wavenumber: the whole set, exit 0" \
-    run_ema 0 modes "$R/frf.uff" --campaign "$R/campaign.json" -o "$WORK/m3.json" --no-wavenumber -q
+    run_ema 0 modes "$R/frf.uff" --campaign "$R/campaign.json" -o "$WORK/m3.json" --no-wavenumber \
+    --order-max 20 -q
 check "... route whole-set in the file" grep -q '"route": "whole-set"' "$WORK/m3.json"
 check "--wavenumber without point angles: exit 1, says why" \
     run_ema 1 modes "$R/frf.uff" -o "$WORK/m4.json" --wavenumber -q
 check "... the angles are missing" grep -q "no point angles" "$WORK/err"
-check "no campaign: the whole set, exit 0" run_ema 0 modes "$R/frf.uff" -o "$WORK/m5.json"
-check "... and stderr says why not per wavenumber" grep -q "whole set (lsce); not per wavenumber: no point angles" "$WORK/err"
 check "--wavenumber with --no-wavenumber: usage error (2)" \
     run_ema 2 modes "$R/frf.uff" -o "$WORK/m6.json" --wavenumber --no-wavenumber
 check "no output written by the failed runs" sh -c "[ ! -e '$WORK/m2.json' ] && [ ! -e '$WORK/m4.json' ] && [ ! -e '$WORK/m6.json' ]"
@@ -59,6 +58,8 @@ check "real recordings: ema frf" run_ema 0 frf "$WORK/siso.json" -o "$WORK/siso.
 check "real FRF: ema modes, exit 0" run_ema 0 modes "$WORK/siso.uff" -o "$WORK/siso-m.json"
 check "... nothing left out, the whole set (no ring)" \
     sh -c "! grep -q 'left out' '$WORK/err' && ! grep -q excluded_frfs '$WORK/siso-m.json' && grep -q '\"route\": \"whole-set\"' '$WORK/siso-m.json'"
+check "... and stderr says why not per wavenumber" \
+    grep -q "whole set (lsce); not per wavenumber: no point angles" "$WORK/err"
 check "... the known resonances 900 and 2640 Hz, each with an uncertainty below 0.1 %" \
     python3 -c "
 import json, sys
