@@ -2,7 +2,8 @@
 # The default `ema frf` + `ema modes --campaign` chain on virtual rim-fixed ring tests that ema
 # simulate did not make (tests/gen/ringgen: the continuous tire in closed form, 34 tread points
 # x tread, sidewall and rim responses, damping 2-4 % not proportional, no exponential window,
-# the rim recording only sensor noise): several seeds and signal-to-noise ratios, a sidewall
+# the rim recording only sensor noise, no processing block when ema frf can choose the band from
+# the data): several seeds and signal-to-noise ratios, a sidewall
 # without circumferential coupling (ringgen's default; same-direction modes crowd below the
 # sidewall resonance, n up to 400) and one with shear coupling. Per run: the rim is named and
 # left out as noise, the modes are identified per wavenumber, and at least 90 % of the true modes
@@ -22,10 +23,16 @@ crowd=() coupled=()
 run() {
     local name=$1 seed=$2 snr=$3 d=$WORK/$1
     shift 3
-    # the band until ema frf chooses one from the data
-    if ! "$gen" campaign -o "$d" --seed "$seed" --snr-db "$snr" --band 20:320 "$@" >/dev/null; then
+    if ! "$gen" campaign -o "$d" --seed "$seed" --snr-db "$snr" "$@" >/dev/null; then
         not_ok "$name: ringgen campaign"
         return
+    fi
+    # no processing block: ema frf chooses the band from the data; a build whose ema frf still
+    # checks the pulse against the whole axis refuses it, and the campaign gets band_hz 20-320 Hz
+    if ! $EMA frf "$d/campaign.json" -o "$d/frf.uff" -q 2>"$d/frf.err" &&
+        grep -q "pulse too long for the band" "$d/frf.err"; then
+        echo "# $name: ema frf chose no band from the data; the campaign given band_hz [20, 320]"
+        python3 -c "import json,sys; c=json.load(open(sys.argv[1])); c['processing']={'band_hz': [20, 320]}; json.dump(c, open(sys.argv[1], 'w'))" "$d/campaign.json"
     fi
     check "$name (seed $seed, $snr dB${*:+, }$*): ema frf" run_ema 0 frf "$d/campaign.json" -o "$d/frf.uff" -q
     check "$name: ema modes --campaign with the defaults" \
