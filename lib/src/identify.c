@@ -209,7 +209,7 @@ static ema_status whole_set(const ema_identify_config *c, ema_identify_result *r
     }
     ema_pole_uncertainty_result *u = NULL;
     size_t merged = 0;
-    if (c->uncertainty && !(c->select_hz && c->n_select))
+    if (!(c->select_hz && c->n_select)) /* a mode found twice becomes one pole */
         st = ema_identify_fit_poles(set, mc.band_hz, lam, &n, c->residuals, res->diagram,
                                     &res->fit, &u, &merged, err);
     else
@@ -220,8 +220,10 @@ static ema_status whole_set(const ema_identify_config *c, ema_identify_result *r
         return st;
     }
     ema_strlcpy(res->modes->route, "whole-set", sizeof res->modes->route);
-    if (!c->uncertainty)
+    if (!c->uncertainty) {
+        free(u);
         return EMA_OK;
+    }
     if (!u) { /* a manual selection: the poles as picked, none merged */
         if (!(u = ema_calloc(n, sizeof *u)))
             return ema_fail(err, EMA_ENOMEM, "out of memory");

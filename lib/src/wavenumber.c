@@ -433,14 +433,12 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
         }
         if (st || (diagram && (st = diagram_append(&all, d, ch, err))))
             goto done;
+        /* the fit, the poles' uncertainty, and one pole for a mode found twice (also when the
+         * uncertainty is not wanted in the modes) */
         ema_pole_uncertainty_result *u = NULL;
-        if (wc.uncertainty) {
-            size_t merged = 0;
-            st = ema_identify_fit_poles(ch->frf, mc.band_hz, lam, &n, wc.residuals, d, &cfit[c],
-                                        &u, &merged, err);
-        } else {
-            st = ema_lsfd_fit(ch->frf, mc.band_hz, lam, n, wc.residuals, &cfit[c], err);
-        }
+        size_t merged = 0;
+        st = ema_identify_fit_poles(ch->frf, mc.band_hz, lam, &n, wc.residuals, d, &cfit[c], &u,
+                                    &merged, err);
         if (st) {
             ema_error_prefix(err, "wavenumber %d (%s)", ch->n, ch->sine ? "sin" : "cos");
             goto done;
@@ -460,9 +458,9 @@ ema_status ema_wavenumber_modes(const ema_frf_set *set, const ema_modal_config *
             wp[n_wp].channel = c;
             wp[n_wp].index = r;
             wp[n_wp].leak = 0;
-            wp[n_wp].sf_hz = u ? u[r].frequency_hz : NAN;
-            wp[n_wp].sz = u ? u[r].damping : NAN;
-            wp[n_wp].consistency = u ? u[r].consistency : NAN;
+            wp[n_wp].sf_hz = u[r].frequency_hz;
+            wp[n_wp].sz = u[r].damping;
+            wp[n_wp].consistency = u[r].consistency;
             n_wp++;
         }
         free(u);

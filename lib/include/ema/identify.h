@@ -75,7 +75,8 @@ typedef struct ema_identify_config {
                                Implies the whole set with EMA_ROUTE_AUTO. */
     size_t n_select;        /* entries of select_hz */
     int uncertainty;        /* 1 (default): frequency and damping uncertainty per mode and the
-                               contaminated flag */
+                               contaminated flag in the modes; 0: left NaN / -1 (they are
+                               computed all the same: a mode found twice is merged by them) */
 } ema_identify_config;
 
 /* Defaults of the fields above. */

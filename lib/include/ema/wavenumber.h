@@ -79,7 +79,9 @@ typedef struct ema_wavenumber_config {
                                (default 0.1, 20 dB; 0 keeps every mode) */
     int uncertainty;        /* 1 (default): frequency and damping uncertainty and the
                                contaminated flag of each mode (ema_pole_uncertainty on its
-                               harmonic, and the aliasing of the ring: docs/modal.md) */
+                               harmonic, and the aliasing of the ring: docs/modal.md); 0: not
+                               written (two poles of one harmonic that are one mode found twice
+                               are merged either way) */
 } ema_wavenumber_config;
 
 /* Defaults of the fields above. */
