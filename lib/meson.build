@@ -6,7 +6,7 @@ lib_sources = files(
   'src/frfset.c',
   'src/uff.c', 'src/uff_write.c',
   'src/modes.c', 'src/lsce.c', 'src/lsfd.c', 'src/stab.c', 'src/plscf.c', 'src/wavenumber.c',
-  'src/synth.c', 'src/mac.c',
+  'src/synth.c', 'src/mac.c', 'src/screen.c', 'src/uncertainty.c', 'src/identify.c',
   # the tire model: parameters (tire.c), then its solvers (tire_effects.c, tire_fd.c)
   'src/tire.c', 'src/tire_effects.c', 'src/tire_fd.c', 'src/tire_fit.c', 'src/tire_measured.c',
   'src/tire_damping.c', 'src/tire_damping_write.c',
