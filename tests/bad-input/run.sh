@@ -103,7 +103,18 @@ if [ -z "$MKWAV" ] || [ ! -x "$MKWAV" ]; then
   echo "1..0 # SKIP mkwav helper not given"
   exit 0
 fi
-wav() { "$MKWAV" "$@" || echo "# mkwav $* failed"; }
+# setup NAME CMD...: a step that makes an input of the cases below; its failure is a failed test
+# (the cases that use the input would test nothing)
+setup() {
+  local name=$1
+  shift
+  if ! "$@" > "$T/setup.out" 2>&1; then
+    n=$((n + 1))
+    echo "not ok $n - setup: $name"
+    sed 's/^/# /' "$T/setup.out" | head -n 5
+  fi
+}
+wav() { setup "mkwav $*" "$MKWAV" "$@"; }
 wav "$B/hit.wav" pcm16 2048 2 1.0 hammer
 wav "$B/hit3.wav" pcm16 2048 3 1.0 hammer
 wav "$B/hit4k.wav" pcm16 4096 2 1.0 hammer
@@ -114,13 +125,11 @@ wav "$B/zero.wav" pcm16 2048 2 1.0 zero-force
 wav "$B/noise.wav" pcm16 2048 2 1.0 noise
 wav "$B/clip.wav" pcm16 2048 2 1.0 clipped
 wav "$B/short.wav" pcm16 2048 2 0.3 hammer
-"$EMA_BIN" tire frf --excite 0 --respond 0,90 --band 20:200 --df 1 -o "$B/frf.uff" ||
-  echo "# ema tire frf failed"
-"$EMA_BIN" tire frf --excite 0 --respond 0,90 --band 20:200 --df 1 --binary -o "$B/frfb.uff" ||
-  echo "# ema tire frf --binary failed"
-"$EMA_BIN" tire predict --n-segments 24 --max-n 3 -q -o "$B/modes.json" ||
-  echo "# ema tire predict failed"
-"$EMA_BIN" tire params -o "$B/tire.json" || echo "# ema tire params failed"
+setup "ema tire frf" "$EMA_BIN" tire frf --excite 0 --respond 0,90 --band 20:200 --df 1 -o "$B/frf.uff"
+setup "ema tire frf --binary" "$EMA_BIN" tire frf --excite 0 --respond 0,90 --band 20:200 --df 1 \
+  --binary -o "$B/frfb.uff"
+setup "ema tire predict" "$EMA_BIN" tire predict --n-segments 24 --max-n 3 -q -o "$B/modes.json"
+setup "ema tire params" "$EMA_BIN" tire params -o "$B/tire.json"
 
 # campaign [RECORDING_FILE...]: a valid two-channel campaign (force on 1, acceleration of node 2
 # on 2), one recording per argument, each hitting node 1. Edits are applied with sed afterwards.
@@ -288,7 +297,8 @@ uff_case "empty UFF file" 1 "no FRF" "$T/empty.uff"
 printf '    -1\n    15\n         1         0         0         0  1.0E+00  0.0E+00  0.0E+00\n    -1\n' \
   > "$T/nodes.uff"
 uff_case "UFF without FRFs" 1 "no FRF" "$T/nodes.uff"
-"$EMA_BIN" tire frf --excite 0 --respond 0 --band 20:300 --df 1 -o "$T/other-axis.uff"
+setup "ema tire frf (other axis)" "$EMA_BIN" tire frf --excite 0 --respond 0 --band 20:300 --df 1 \
+  -o "$T/other-axis.uff"
 cat "$B/frf.uff" "$T/other-axis.uff" > "$T/axes.uff"
 uff_case "FRFs on different frequency axes" 1 "axis" "$T/axes.uff"
 awk 'NR == 20 { sub(/-?[0-9]\.[0-9]+E[-+][0-9]+/, "                NaN") } { print }' \
@@ -379,6 +389,36 @@ sed 's/"k1_n_per_m2": [0-9.e+]*/"k1_n_per_m2": 1e308/' "$B/tire.json" > "$W/p.js
 check "transfer functions of an overflowing model" 1 "tire frf" p.json "singular or overflow" -- \
   tire frf --params p.json --excite 0 --respond 0 -o out/f.uff
 
+# ---------------------------------------------------------------- diagnosis inputs (ema diagnose)
+# diagnose_case NAME RC FILE FRAGMENT ARGS...: ema diagnose in a folder holding the paper's
+# measured table (m.csv), FRFs of the model (f.uff), a table with a bad number (bad.csv) and a
+# file that is not UFF (j.uff).
+printf 'family,sections,frequency_hz\nsame-direction,3,abc\n' > "$T/bad-table.csv"
+echo "not a universal file" > "$T/junk.uff"
+diagnose_case() {
+  local name=$1 rc=$2 file=$3 frag=$4
+  shift 4
+  new_case
+  cp "$EMA_TEST_DATA/tire/gl073a-measured-modes.csv" "$W/m.csv"
+  cp "$B/frf.uff" "$W/f.uff"
+  cp "$T/bad-table.csv" "$W/bad.csv"
+  cp "$T/junk.uff" "$W/j.uff"
+  if [ "$rc" -eq 0 ]; then
+    check "$name" 0 diagnose "" "" out/d.json -- diagnose "$@" -q -o out/d.json
+  else
+    check "$name" "$rc" diagnose "$file" "$frag" -- diagnose "$@" -q -o out/d.json
+  fi
+}
+diagnose_case "the measured table is accepted" 0 "" "" --measured m.csv --effects sensor-mass
+diagnose_case "missing measured table" 1 none.csv "cannot open" --measured none.csv
+diagnose_case "measured frequency that is not a number" 1 bad.csv "line 2: frequency_hz" \
+  --measured bad.csv --frf f.uff
+diagnose_case "missing FRF file" 1 none.uff "cannot open" --measured m.csv --frf none.uff \
+  --effects sensor-mass
+diagnose_case "FRF file that is not UFF" 1 j.uff "opening a dataset" --measured m.csv --frf j.uff \
+  --effects sensor-mass
+diagnose_case "unknown candidate effect" 2 "" "--effects" --measured m.csv --effects foo
+
 # ---------------------------------------------------------------- outputs that are not regular files
 # A FIFO (and, as root, a character device like /dev/null) given as output is written in place:
 # renaming a temporary file over it would replace the node by a regular file.
@@ -433,8 +473,10 @@ regression() {
     echo "not ok $n - fuzz regression $name: $why"; sed 's/^/# stderr: /' "$W/stderr.txt" | head -n 5; fi
 }
 R=$EMA_SOURCE_ROOT/fuzz/regressions
+n_regressions=0
 for f in "$R"/uff/* "$R"/campaign/* "$R"/modes/* "$R"/params/* "$R"/recording/*; do
   [ -f "$f" ] || continue
+  n_regressions=$((n_regressions + 1))
   new_case
   kind=$(basename "$(dirname "$f")")
   case $kind in
@@ -447,19 +489,29 @@ for f in "$R"/uff/* "$R"/campaign/* "$R"/modes/* "$R"/params/* "$R"/recording/*;
       regression "recording/${f##*/}" frf frf c.json -q -o out/f.uff ;;
   esac
 done
+# the loop skips nothing silently: the committed regression inputs are all there
+n=$((n + 1))
+n_committed=$(cd "$EMA_SOURCE_ROOT" && git ls-files fuzz/regressions 2> /dev/null | wc -l)
+if [ "$n_regressions" -ge 1 ] && { [ "$n_committed" -eq 0 ] || [ "$n_regressions" -eq "$n_committed" ]; }; then
+  echo "ok $n - $n_regressions fuzz regression inputs replayed"
+else
+  echo "not ok $n - fuzz regression inputs replayed: $n_regressions, $n_committed committed"
+fi
 
 # ---------------------------------------------------------------- inputs are opened read-only
 # Every fopen in the library and the tools reads ("rb") except the one of the temporary output
 # file (ema_outfile), and libsndfile opens files for reading only (writes go through an outfile).
 n=$((n + 1))
+# the scan must see the sources (a wrong root would find nothing, and pass)
+n_scanned=$(cd "$EMA_SOURCE_ROOT" && cat lib/src/*.c tools/*.c | grep -cE '[^a-z_](fopen|sf_open)\(')
 bad=$(cd "$EMA_SOURCE_ROOT" && grep -nE '[^a-z_]fopen\(' lib/src/*.c tools/*.c |
   grep -vE 'fopen\([^,]+, "rb"\)|^lib/src/util.c:.*fopen\((of->tmp_path|path), "wb"\)'
   grep -nE '[^a-z_]sf_open\(' lib/src/*.c tools/*.c | grep -v 'SFM_READ'
   grep -nE '[^a-z_]open\(.*O_(WRONLY|RDWR|CREAT|TRUNC|APPEND)' lib/src/*.c tools/*.c)
-if [ -z "$bad" ]; then
-  echo "ok $n - every file is opened read-only except the temporary output"
+if [ -z "$bad" ] && [ "${n_scanned:-0}" -ge 5 ]; then
+  echo "ok $n - every file is opened read-only except the temporary output ($n_scanned calls)"
 else
-  echo "not ok $n - files opened for writing outside ema_outfile"
+  echo "not ok $n - files opened for writing outside ema_outfile (or the scan saw ${n_scanned:-0} calls)"
   sed 's/^/# /' <<< "$bad"
 fi
 

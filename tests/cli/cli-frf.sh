@@ -22,10 +22,22 @@ check "the CSV has its header and 4901 lines" sh -c "head -1 '$WORK/csv/FRF_1_1.
 check "the 900 Hz resonance is in the CSV with coherence above 0.99" awk -F, '$1 == 900 { found = 1; if ($4 < 0.99 || $3 < 400) exit 1 } END { exit !found }' "$WORK/csv/FRF_1_1.csv"
 check "binary output writes 58b" sh -c "$EMA frf '$camp' -o '$WORK/frf-b.uff' --binary -q && grep -aq '^    58b' '$WORK/frf-b.uff'"
 check "--full-band keeps every line to Nyquist and still checks the pulse in the band only" sh -c "$EMA frf '$camp' -o '$WORK/full.uff' --full-band --csv '$WORK/full' -q && [ \$(wc -l <'$WORK/full/FRF_1_1.csv') -eq 12802 ]"
-check "H2 and Hv run" sh -c "$EMA frf '$camp' -o '$WORK/h2.uff' --estimator H2 -q && $EMA frf '$camp' -o '$WORK/hv.uff' --estimator Hv -q"
-check "--help goes to stdout with exit 0" sh -c "$EMA frf --help | grep -q 'Usage: ema frf'"
-run_ema 2 frf "$camp"; check "a missing -o is a usage error" grep -q "missing -o" "$WORK/err"
-run_ema 2 frf "$camp" -o "$WORK/x.uff" --estimator H7; check "an unknown estimator is a usage error" grep -q "H7" "$WORK/err"
+check "H2 and Hv run" sh -c "$EMA frf '$camp' -o '$WORK/h2.uff' --estimator H2 --csv '$WORK/h2' -q && $EMA frf '$camp' -o '$WORK/hv.uff' --estimator Hv --csv '$WORK/hv' -q"
+# H1 / H2 = |Gxf|^2 / (Gff Gxx): the coherence, line by line; |Hv| lies between |H1| and |H2|
+estimators() {
+    paste -d, "$WORK/csv/FRF_1_1.csv" "$WORK/h2/FRF_1_1.csv" "$WORK/hv/FRF_1_1.csv" | awk -F, '
+        NR > 1 { n++; a = sqrt($2 ^ 2 + $3 ^ 2); b = sqrt($6 ^ 2 + $7 ^ 2); c = sqrt($10 ^ 2 + $11 ^ 2)
+                 d = a / b - $4; if (d < 0) d = -d; if (d > worst) worst = d
+                 if (!(c >= a * (1 - 1e-6) && c <= b * (1 + 1e-6))) bad++
+                 if (b > 1.001 * a) apart++ }
+        END { printf "# %d lines: |H1/H2 - coherence| <= %.2g, Hv outside [H1, H2] at %d, H2 > 1.001 H1 at %d\n",
+                     n, worst, bad, apart
+              exit !(n == 4901 && worst < 1e-6 && bad == 0 && apart > 100) }'
+}
+check "H1 / H2 is the coherence at every line, Hv between them" estimators
+check "--help goes to stdout with exit 0" sh -c "$EMA frf --help >'$WORK/help' && grep -q 'Usage: ema frf' '$WORK/help'"
+check "a missing -o is a usage error" run_ema_err 2 "missing -o" frf "$camp"
+check "an unknown estimator is a usage error" run_ema_err 2 "H7" frf "$camp" -o "$WORK/x.uff" --estimator H7
 
 # error paths: one line naming the file, exit 1, no output left behind
 bad() { # NAME CAMPAIGN FRAGMENT

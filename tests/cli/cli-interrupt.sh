@@ -29,10 +29,10 @@ status_is() { wait "$1"; local rc=$?; [ "$rc" -eq "$2" ] || { echo "# exit statu
 IN=$WORK/inputs
 OUT=$WORK/outputs
 mkdir -p "$IN" "$OUT"
-$EMA tire params -o "$IN/tire.json" || echo "# ema tire params failed"
-$EMA simulate --params "$IN/tire.json" --points 17 --segments 68 -q -o "$IN/sim" ||
-    echo "# ema simulate failed"
-$EMA frf "$IN/sim/campaign.json" -q -o "$IN/frf.uff" || echo "# ema frf failed"
+check "inputs: tire parameters" run_ema 0 tire params -o "$IN/tire.json"
+check "inputs: a virtual hammer test" run_ema 0 simulate --params "$IN/tire.json" --points 17 \
+    --segments 68 -q -o "$IN/sim"
+check "inputs: its FRFs" run_ema 0 frf "$IN/sim/campaign.json" -q -o "$IN/frf.uff"
 before=$(fingerprint "$IN")
 resp=$(seq -s, 0 20 340)
 # Under a wrapper (valgrind) every run is tens of times slower: smaller runs last long enough.

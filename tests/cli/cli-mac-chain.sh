@@ -53,6 +53,8 @@ check "identified vs model without doublets, all DOFs" run_ema 0 mac "$W/id.json
 check "identified vs model without doublets, tread and rim DOFs" run_ema 0 mac "$W/id.json" \
     "$W/model.json" --no-doublets --parts tread,rim -o "$W/x-tr.csv" -q
 
+# The checker prints one line per check, 18 + 2 x 10 + 2 x 6 = 50 of them, and exits 0 when it
+# ran to its end (whatever the checks gave): a crash part-way, or fewer lines, is a failure.
 python3 - "$W" "$S/params.json" >"$W/checks" 2>&1 <<'EOF'
 import csv, json, math, sys
 w, params = sys.argv[1], json.load(open(sys.argv[2]))
@@ -153,9 +155,13 @@ for n in range(1, 7):
     else:
         print("fail|%s: tread and rim DOFs MAC > 0.9|got %.3f" % (tag, xt[i][jo]))
 EOF
-if [ -s "$W/checks" ] && grep -q '^ok|' "$W/checks"; then
-    tap_from "$W/checks"
+checker_rc=$?
+tap_from "$W/checks"
+n_checks=$(grep -Ec '^(ok|fail)\|' "$W/checks")
+if [ "$checker_rc" -eq 0 ] && [ "$n_checks" -eq 50 ]; then
+    ok "the MAC checker ran to its end (50 checks)"
 else
-    not_ok "MAC checks ran" "$(cat "$W/checks")"
+    not_ok "the MAC checker ran to its end (50 checks)" \
+        "exit status $checker_rc, $n_checks checks" "$(grep -Ev '^(ok|fail|#)\|' "$W/checks" | tail -5)"
 fi
 finish

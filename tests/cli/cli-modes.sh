@@ -23,15 +23,15 @@ pairs() {
 }
 # every model mode in LO..HI Hz is found within FTOL (relative) in frequency and ZTOL in damping
 # and nothing else is found
-match() { # match found.json truth.json lo hi ftol ztol
+match() { # match found.json truth.json lo hi ftol ztol n_model
     pairs "$1" >"$T/f.txt"
     pairs "$2" | sort -u -g >"$T/t.txt"
-    awk -v found="$T/f.txt" -v lo="$3" -v hi="$4" -v ftol="$5" -v ztol="$6" '
+    awk -v found="$T/f.txt" -v lo="$3" -v hi="$4" -v ftol="$5" -v ztol="$6" -v want="$7" '
         BEGIN { while ((getline l < found) > 0) { split(l, a, " "); nf++; ff[nf] = a[1]; fz[nf] = a[2] } }
         $1 >= lo && $1 <= hi { nt++; tf[nt] = $1; tz[nt] = $2 }
         END {
-            bad = nf != nt
-            if (bad) printf "%d modes found, model has %d in the band\n", nf, nt
+            bad = nf != nt || nt != want
+            if (bad) printf "%d modes found, model has %d in the band (%d expected)\n", nf, nt, want
             for (j = 1; j <= nt; j++) {
                 hit = 0
                 for (i = 1; i <= nf; i++) {
@@ -45,10 +45,12 @@ match() { # match found.json truth.json lo hi ftol ztol
 }
 
 "$ema" tire predict --max-n 8 -o "$T/model.json" -q 2>"$T/err.txt"
-ok "model modes (ema tire predict)" '[ -s "$T/model.json" ]'
+rc=$?
+ok "model modes (ema tire predict)" '[ $rc -eq 0 ] && [ -s "$T/model.json" ]'
 "$ema" tire frf --excite 0 --respond 0,30,60,90,135 --band 40:140 --df 0.25 -o "$T/frf.uff" \
     -q 2>"$T/err.txt"
-ok "model FRFs (ema tire frf)" '[ -s "$T/frf.uff" ]'
+rc=$?
+ok "model FRFs (ema tire frf)" '[ $rc -eq 0 ] && [ -s "$T/frf.uff" ]'
 
 "$ema" modes "$T/frf.uff" -o "$T/modes.json" --order-max 30 --stab "$T/stab.svg" \
     --stab-csv "$T/stab.csv" --uff55 "$T/modes.uff" >"$T/out.txt" 2>"$T/err.txt"
@@ -59,25 +61,28 @@ ok "ema-modes-1 keys" 'grep -q "\"format\": \"ema-modes-1\"" "$T/modes.json" &&
     grep -q "\"band_hz\"" "$T/modes.json" && grep -q "\"mpc\"" "$T/modes.json" &&
     grep -q "\"mpd_deg\"" "$T/modes.json" && grep -q "\"shape\"" "$T/modes.json"'
 ok "the model's 7 modes in 40-140 Hz: frequency within 0.05 %, damping within 2 %" \
-    'match "$T/modes.json" "$T/model.json" 40 140 0.0005 0.02'
+    'match "$T/modes.json" "$T/model.json" 40 140 0.0005 0.02 7'
 ok "mass-normalised (driving point at node 1)" 'grep -q "\"scaling\": \"mass-normalised\"" "$T/modes.json"'
 ok "stabilization diagram SVG" 'head -c 200 "$T/stab.svg" | grep -q "<svg\|<?xml"'
 ok "stabilization CSV header and rows" 'head -1 "$T/stab.csv" | grep -qx "order,frequency_hz,damping_ratio,class,mac_prev" &&
     grep -c ",stable," "$T/stab.csv" | awk "{ exit !(\$1 > 20) }"'
 ok "UFF 55: one dataset per mode with the JSON frequencies" '
-    [ "$(grep -c "^    55$" "$T/modes.uff")" -eq "$(pairs "$T/modes.json" | wc -l)" ] &&
+    [ "$(grep -c "^    55$" "$T/modes.uff")" -eq 7 ] && [ "$(pairs "$T/modes.json" | wc -l)" -eq 7 ] &&
     diff <(grep -o "frequency_hz=[-0-9.eE+]*" "$T/modes.uff" | cut -d= -f2 | awk "{ printf \"%.6f\n\", \$1 }") \
          <(pairs "$T/modes.json" | awk "{ printf \"%.6f\n\", \$1 }") >/dev/null'
 ok "no temporary files left" '[ -z "$(ls "$T" | grep "\.tmp\.")" ]'
 
 "$ema" modes "$T/frf.uff" -o "$T/png.json" --order-max 20 --stab "$T/stab.png" -q 2>"$T/err.txt"
-ok "stabilization diagram PNG" 'head -c 4 "$T/stab.png" | grep -q PNG'
+rc=$?
+ok "stabilization diagram PNG" '[ $rc -eq 0 ] && head -c 4 "$T/stab.png" | grep -q PNG'
 
 "$ema" modes "$T/frf.uff" -o "$T/sel.json" --order-max 30 --select 55.1,98.2 -q 2>"$T/err.txt"
-ok "--select keeps the two poles asked for" '[ "$(pairs "$T/sel.json" | wc -l)" -eq 2 ] &&
+rc=$?
+ok "--select keeps the two poles asked for" '[ $rc -eq 0 ] && [ "$(pairs "$T/sel.json" | wc -l)" -eq 2 ] &&
     pairs "$T/sel.json" | awk "NR == 1 && (\$1 < 55.08 || \$1 > 55.14) { exit 1 } NR == 2 && (\$1 < 98.2 || \$1 > 98.26) { exit 1 }"'
 "$ema" modes "$T/frf.uff" -o - --order-max 30 -q >"$T/stdout.json" 2>"$T/err.txt"
-ok "-o - writes the JSON to stdout" 'grep -q "ema-modes-1" "$T/stdout.json"'
+rc=$?
+ok "-o - writes the JSON to stdout" '[ $rc -eq 0 ] && grep -q "ema-modes-1" "$T/stdout.json"'
 
 # Synthesis: FRFs from the identified modes against the model FRFs; without residuals the
 # driving point misses the modes above the band, with fitted residuals every FRF fits.
@@ -86,10 +91,12 @@ rc=$?
 ok "ema synth prints the error per FRF" '[ $rc -eq 0 ] && [ "$(grep -c "^[1-5] " "$T/synth.txt")" -eq 5 ] &&
     grep -q "^# band 40 to 140 Hz, worst error" "$T/synth.txt" && [ -s "$T/synth.uff" ]'
 "$ema" synth "$T/modes.json" "$T/frf.uff" --fit-residuals >"$T/synthr.txt" 2>"$T/err.txt"
-ok "synthesis with fitted residuals: every FRF within 10 %, FRAC > 0.99" '
-    awk "/^[1-5] / { if (\$4 > 10 || \$6 < 0.99) bad = 1 } END { exit bad }" "$T/synthr.txt"'
+rc=$?
+ok "synthesis with fitted residuals: every FRF within 10 %, FRAC > 0.99" '[ $rc -eq 0 ] &&
+    awk "/^[1-5] / { n++; if (\$4 > 10 || \$6 < 0.99) bad = 1 } END { exit bad || n != 5 }" "$T/synthr.txt"'
 "$ema" synth "$T/modes.json" "$T/frf.uff" --modes 1-3 >"$T/synth3.txt" 2>"$T/err.txt"
-ok "leaving modes out raises the error" '
+rc=$?
+ok "leaving modes out raises the error" '[ $rc -eq 0 ] &&
     w1=$(sed -n "s/.*worst error \([0-9.]*\).*/\1/p" "$T/synth.txt");
     w3=$(sed -n "s/.*worst error \([0-9.]*\).*/\1/p" "$T/synth3.txt");
     awk -v a="$w1" -v b="$w3" "BEGIN { exit !(b > a + 10) }"'

@@ -39,6 +39,9 @@ exit_is() { # exit_is CODE command...: the command exits with CODE
 
 out=$tmp/report
 camp=$tmp/camp
+# ema diagnose is part of this build: the report's diagnosis stage must run, and its files be kept
+have_diagnose=0
+"$ema" diagnose --help >/dev/null 2>&1 && have_diagnose=1
 check "tire parameters" "$ema" tire params -o "$tmp/p.json"
 check "virtual hammer test (34 tread points)" "$ema" simulate --params "$tmp/p.json" -o "$camp" \
     --seed 7 -q
@@ -50,7 +53,8 @@ echo "# report of 34 recordings in $(echo "$end - $start" | bc 2>/dev/null || ec
 stage_files() {
     for f in index.html FRF.uff frf-report.json modes.json stabilization.csv synth.uff \
         synth-errors.csv mac.csv tire-params.json tire-fit.csv tire-model.csv \
-        stabilization.svg stabilization.png mac.svg mac.png mode-01.svg mode-01.png; do
+        stabilization.svg stabilization.png mac.svg mac.png mode-01.svg mode-01.png \
+        $([ "$have_diagnose" -eq 0 ] || echo diagnosis.json diagnosis.md); do
         [ -s "$out/$f" ] || { echo "missing $f"; return 1; }
     done
     # one PNG beside every SVG, nothing temporary left behind
@@ -74,9 +78,9 @@ check "the page is self-contained (no script, no network, every plot inlined)" s
 
 # The numbers of the page against the stage files.
 numbers() {
-    python3 - "$out" <<'EOF'
+    python3 - "$out" "$have_diagnose" <<'EOF'
 import csv, json, re, sys, html as H
-d = sys.argv[1]
+d, have_diagnose = sys.argv[1], sys.argv[2] == "1"
 page = open(d + "/index.html", encoding="utf-8").read()
 def rows(table_id):
     m = re.search(r'<table id="%s">(.*?)</table>' % table_id, page, re.S)
@@ -97,7 +101,7 @@ def close(what, got, want, tol):
         bad += 1
 modes = json.load(open(d + "/modes.json"))["modes"]
 mt = rows("mode-table")
-if len(mt) != len(modes):
+if len(mt) != len(modes) or not modes:
     print("%d modes in the page, %d in modes.json" % (len(mt), len(modes))); bad += 1
 for m, r in zip(modes, mt):
     close("mode %d frequency" % m["index"], float(r[1]), m["frequency_hz"], 0.0005)
@@ -123,22 +127,48 @@ for p, r in zip(pairs, pt):
 # tire model table against tire-fit.csv
 fit = list(csv.DictReader(open(d + "/tire-fit.csv")))
 tt = rows("tire-table")
-if len(tt) != len(fit):
+if len(tt) != len(fit) or not fit:
     print("%d tire rows in the page, %d in tire-fit.csv" % (len(tt), len(fit))); bad += 1
 for f, r in zip(fit, tt):
     close("tire mode %s measured" % f["order"], float(r[3]), float(f["measured_hz"]), 0.0005)
     close("tire mode %s model" % f["order"], float(r[4]), float(f["predicted_hz"]), 0.0005)
     close("tire mode %s error" % f["order"], float(r[6]), float(f["error_pct"]), 0.005)
+# tire-fit.csv against its sources: each measured frequency is that of the mode of modes.json
+# with the row's family and n; each model frequency and error is the closed form of the
+# continuous model (2 x 2 per harmonic) at the fitted parameters of tire-params.json
+tp = json.load(open(d + "/tire-params.json"))
+def continuous_hz(n, fam):
+    R, EI, T = tp["geometry"]["belt_radius_m"], tp["bending_stiffness_n_m2"], tp["tension_n"]
+    k1, k2 = tp["k1_n_per_m2"], tp["k2_n_per_m2"]
+    mt, ms = tp["tread_mass_kg_per_m"], tp["sidewall_mass_kg_per_m"]
+    q2 = (n / R) ** 2
+    a, dd = (EI * q2 * q2 + T * q2 + k1) / mt, (k1 + k2) / ms
+    l = 0.5 * (a + dd) + (1 if fam == "opposite-direction" else -1) * (
+        0.25 * (a - dd) ** 2 + k1 * k1 / (mt * ms)) ** 0.5
+    return l ** 0.5 / (2 * 3.141592653589793)
+for f in fit:
+    n, fam, fm = int(f["n"]), f["family"], float(f["measured_hz"])
+    if not [m for m in modes if m.get("family") == fam and m.get("n") == n and
+            abs(m["frequency_hz"] - fm) <= 1e-5 * fm]:
+        print("tire-fit.csv order %s: measured %.6f Hz is no %s n = %d mode of modes.json" % (
+            f["order"], fm, fam, n)); bad += 1
+    want = continuous_hz(n, fam)
+    close("tire mode %s model vs closed form" % f["order"], float(f["predicted_hz"]), want, 1e-5 * want)
+    close("tire mode %s error vs closed form" % f["order"], float(f["error_pct"]), 100 * (want / fm - 1), 1e-3)
 # the hit table against frf-report.json
 fr = json.load(open(d + "/frf-report.json"))
 found = sum(r["n_found"] for r in fr["recordings"]); acc = sum(r["n_accepted"] for r in fr["recordings"])
 if "%d hits found, %d accepted, %d rejected." % (found, acc, found - acc) not in page:
     print("hit totals %d/%d not in the page" % (found, acc)); bad += 1
-# the diagnosis, when the stage ran; otherwise a visible note
+# the diagnosis: with ema diagnose in the build the stage must have run (a failed stage shows a
+# note, which is then a failure); without it, a visible note
 try:
     dg = json.load(open(d + "/diagnosis.json"))
 except FileNotFoundError:
     dg = None
+if have_diagnose and (dg is None or "Diagnosis not available" in page):
+    print("ema diagnose is in the build, but %s" % ("there is no diagnosis.json" if dg is None
+          else "the page says the diagnosis is not available")); bad += 1
 if dg is None:
     if "Diagnosis not available" not in page:
         print("no diagnosis.json and no note in the page"); bad += 1

@@ -18,11 +18,32 @@ ok "the input is not modified" '[ "$(md5sum < "$M")" = "$sum0" ]'
 ${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" -q -o "$T/p2.json"
 ok "the same seed gives the same file" 'cmp -s "$T/p.json" "$T/p2.json"'
 
-# modes of the default model, classified from their shapes: the fit recovers the defaults
-${EMA_WRAPPER:-} "$EMA_BIN" tire predict --continuous --max-n 10 -q -o "$T/modes.json"
+# modes of a model away from the defaults (EI x 1.6, T x 0.75, k1 x 1.3, k2 x 0.8), classified
+# from their shapes; the fit starts at the defaults and must find that model's stiffnesses
+${EMA_WRAPPER:-} "$EMA_BIN" tire params -o "$T/default.json"; rc0=$?
+python3 - "$T/default.json" "$T/truth.json" <<'EOF'
+import json, sys
+p = json.load(open(sys.argv[1]))
+for k, f in (("bending_stiffness_n_m2", 1.6), ("tension_n", 0.75), ("k1_n_per_m2", 1.3), ("k2_n_per_m2", 0.8)):
+    p[k] *= f
+json.dump(p, open(sys.argv[2], "w"), indent=1)
+EOF
+rc1=$?
+${EMA_WRAPPER:-} "$EMA_BIN" tire predict --params "$T/truth.json" --continuous --max-n 10 -q -o "$T/modes.json"; rc2=$?
 ${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$T/modes.json" --use 1-10 -q -o "$T/pm.json"; rc=$?
-tension=$(sed -n 's/.*"tension_n": *\([^,]*\),*/\1/p' "$T/pm.json")
-ok "mode file: recovers the default tension 164241 N" '[ $rc -eq 0 ] && awk -v t="$tension" "BEGIN { exit !(t > 164240 && t < 164242) }"'
+recovered() {
+    python3 - "$T/truth.json" "$T/pm.json" <<'EOF'
+import json, sys
+t, f = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+bad = 0
+for k in ("bending_stiffness_n_m2", "tension_n", "k1_n_per_m2", "k2_n_per_m2"):
+    e = f[k] / t[k] - 1
+    print("# %s %.6g, model %.6g (%+.2e)" % (k, f[k], t[k], e))
+    bad |= not abs(e) <= 1e-6
+sys.exit(bad)
+EOF
+}
+ok "mode file: recovers a model away from the start (EI, T, k1, k2 within 1e-6)" '[ $rc0 -eq 0 ] && [ $rc1 -eq 0 ] && [ $rc2 -eq 0 ] && [ $rc -eq 0 ] && recovered'
 
 ${EMA_WRAPPER:-} "$EMA_BIN" tire fit --measured "$M" -o - > "$T/stdout.json" 2> "$T/stderr.txt"
 ok "-o - writes JSON on stdout, the table on stderr" 'head -1 "$T/stdout.json" | grep -q "^{" && grep -q "outside +-5 %" "$T/stderr.txt"'

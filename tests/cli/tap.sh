@@ -43,6 +43,14 @@ run_ema() {
     return 0
 }
 
+# run_ema_err EXPECTED_STATUS FRAGMENT ARGS...: run_ema, and stderr contains FRAGMENT
+run_ema_err() {
+    local want=$1 frag=$2
+    shift 2
+    run_ema "$want" "$@" || return 1
+    grep -qF -- "$frag" "$WORK/err" || { echo "# stderr lacks '$frag':" >&2; sed 's/^/# stderr: /' "$WORK/err" | head -5 >&2; return 1; }
+}
+
 # one_line_error FRAGMENT: stderr is exactly one line and contains FRAGMENT
 one_line_error() {
     [ "$(wc -l <"$WORK/err")" -eq 1 ] && grep -qF -- "$1" "$WORK/err"
