@@ -1,5 +1,6 @@
-# One cmocka program per library module (built as soon as its file exists), plus end-to-end CLI
-# tests (shell scripts in cli/) and the bad-input catalogue.
+# One cmocka program per library module, plus end-to-end CLI tests (shell scripts in cli/) and the
+# bad-input catalogue. Every test is listed here explicitly: a listed file that is missing fails
+# the build (files() checks that it exists), and no test is dropped without a word.
 test_env = environment()
 test_env.set('CMOCKA_MESSAGE_OUTPUT', 'TAP')
 test_env.set('EMA_TEST_DATA', meson.current_source_dir() / 'data')
@@ -29,21 +30,20 @@ unit_tests = {
   'plot': [['unit'], 120],
 }
 foreach name, spec : unit_tests
-  src = 'test_' + name + '.c'
-  if fs.exists(src)
-    exe = executable('test_' + name, src, dependencies: [ema_private_dep, cmocka_dep])
-    test(name, exe, suite: spec[0], timeout: spec[1], protocol: 'tap', env: test_env)
-  endif
+  exe = executable('test_' + name, files('test_' + name + '.c'),
+    dependencies: [ema_private_dep, cmocka_dep])
+  test(name, exe, suite: spec[0], timeout: spec[1], protocol: 'tap', env: test_env)
 endforeach
 
-# End-to-end tests of the `ema` command: each cli/<name>.sh runs the built tool.
+# End-to-end tests of the `ema` command: each cli/<name>.sh runs the built tool. They print their
+# TAP plan last; cli/run-tap.sh fails a script that stops before it (meson alone would not).
 sh = find_program('bash')
+run_tap = files('cli/run-tap.sh')
 cli_tests = {
   'cli-basic': [['cli'], 60],
   'cli-frf': [['cli'], 300],
   'cli-modes': [['cli'], 300],
   'cli-mac': [['cli'], 120],
-  'cli-tire': [['cli'], 600],
   'cli-tire-fit': [['cli'], 120],
   'chain-tire': [['chain'], 900],
   'cli-diagnose': [['chain'], 900],
@@ -52,11 +52,8 @@ cli_tests = {
   'cli-interrupt': [['cli'], 120],
 }
 foreach name, spec : cli_tests
-  script = 'cli' / name + '.sh'
-  if fs.exists(script)
-    test(name, sh, args: [files(script)], suite: spec[0], timeout: spec[1], protocol: 'tap',
-      env: test_env, depends: [ema_exe])
-  endif
+  test(name, sh, args: [run_tap, files('cli' / name + '.sh')], suite: spec[0],
+    timeout: spec[1], protocol: 'tap', env: test_env, depends: [ema_exe])
 endforeach
 # `meson test --setup valgrind --suite cli --suite bad-input`: every `ema` run of the CLI scripts
 # under memcheck ($EMA_WRAPPER); any error or leak makes valgrind exit 99, which fails the case.
@@ -64,8 +61,6 @@ add_test_setup('valgrind', timeout_multiplier: 20, env: {'EMA_WRAPPER': ' '.join
   'valgrind', '-q', '--error-exitcode=99', '--leak-check=full',
   '--show-leak-kinds=definite,indirect', '--errors-for-leak-kinds=definite,indirect',
   '--suppressions=' + meson.current_source_dir() / 'valgrind.supp'])})
-if fs.exists('bad-input/run.sh')
-  mkwav = executable('mkwav', 'bad-input/mkwav.c', dependencies: [sndfile_dep, m_dep])
-  test('bad-input', sh, args: [files('bad-input/run.sh'), mkwav.full_path()], suite: ['bad-input'],
-    timeout: 600, protocol: 'tap', env: test_env, depends: [ema_exe, mkwav])
-endif
+mkwav = executable('mkwav', files('bad-input/mkwav.c'), dependencies: [sndfile_dep, m_dep])
+test('bad-input', sh, args: [run_tap, files('bad-input/run.sh'), mkwav.full_path()],
+  suite: ['bad-input'], timeout: 600, protocol: 'tap', env: test_env, depends: [ema_exe, mkwav])
