@@ -357,6 +357,52 @@ static void test_paper_table(void **state)
     ema_tire_measured_free(m);
 }
 
+/* The decision rule on its thresholds: a candidate is named when its AICc is lower than the
+ * baseline's by the margin AND its cross-validated error lower by the ratio; with either threshold
+ * set just past the candidate's own figures the baseline is kept (each threshold is obeyed). */
+static void test_decision_thresholds(void **state)
+{
+    (void)state;
+    char path[1024];
+    ema_tire_measured *m;
+    assert_int_equal(ema_tire_measured_read(
+                         ema_test_data(path, sizeof path, "tire/gl073a-measured-modes.csv"), &m,
+                         NULL),
+                     EMA_OK);
+    ema_diagnose_config cfg;
+    ema_diagnose_config_default(&cfg);
+    cfg.effects = 1u << EMA_TIRE_EFFECT_SIDEWALL_SHEAR;
+    ema_diagnose_result *r;
+    assert_int_equal(ema_diagnose_run(m, NULL, &cfg, &r, NULL), EMA_OK);
+    int k = -1;
+    for (size_t c = 1; c < r->n_candidates; c++)
+        if (r->cand[c].effect == EMA_TIRE_EFFECT_SIDEWALL_SHEAR && r->cand[c].ok)
+            k = (int)c;
+    assert_true(k > 0);
+    double delta = r->cand[k].aicc - r->cand[0].aicc;
+    double ratio = r->cand[0].cv_rms_error_pct / r->cand[k].cv_rms_error_pct;
+    print_message("# sidewall-shear-coupling: dAICc %.2f, cross-validated error %.3g times "
+                  "lower\n", delta, ratio);
+    ema_diagnose_result_free(r);
+    assert_true(delta < -1 && ratio > 1.05); /* room for thresholds on both sides */
+    const struct {
+        double margin, ratio;
+        int named;
+    } cases[] = {{delta + 0.5, ratio / 1.02, 1},
+                 {delta - 0.5, ratio / 1.02, 0},
+                 {delta + 0.5, ratio * 1.02, 0}};
+    for (int c = 0; c < 3; c++) {
+        cfg.aicc_margin = cases[c].margin;
+        cfg.cv_ratio = cases[c].ratio;
+        assert_int_equal(ema_diagnose_run(m, NULL, &cfg, &r, NULL), EMA_OK);
+        if ((r->best == k) != cases[c].named)
+            fail_msg("margin %.2f, ratio %.3f: best %d, expected %s", cases[c].margin,
+                     cases[c].ratio, r->best, cases[c].named ? "the candidate" : "the baseline");
+        ema_diagnose_result_free(r);
+    }
+    ema_tire_measured_free(m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -373,6 +419,7 @@ int main(void)
         cmocka_unit_test(test_hidden_nonuniformity),
         cmocka_unit_test(test_hidden_sensor),
         cmocka_unit_test(test_paper_table),
+        cmocka_unit_test(test_decision_thresholds),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

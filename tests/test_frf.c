@@ -307,6 +307,60 @@ static void output_noise_biases_h2_not_h1(void **state)
     ema_frf_estimator_destroy(est);
 }
 
+/* The force window keeps the pulse and drops what follows it in the force channel (noise of the
+ * hammer's cable, a ringing tip: not a force on the structure): with it H1 is the closed form;
+ * with the whole block taken as force it is not. */
+static void force_window_drops_what_follows_the_pulse(void **state)
+{
+    (void)state;
+    double fs = 8192, fn = 80, zeta = 0.02, mass = 2.0;
+    size_t n = 4 * 8192;
+    modal_model m = sdof(fn, zeta, mass);
+    double *f = malloc(n * sizeof *f), *a = malloc(n * sizeof *a);
+    simulate(&m, 0, 0, 150.0, 0.003, 0.01, fs, n, f, a);
+    uint64_t rng = 0x2545F4914F6CDD1DULL;
+    size_t end = (size_t)((0.01 + 0.003) * fs) + 1; /* the pulse is over */
+    for (size_t k = end + 40; k < n; k++)
+        f[k] += 0.5 * ema_test_randn(&rng); /* 0.3 % of the peak, rms */
+    double err[2];
+    for (int win = 0; win < 2; win++) {
+        ema_frf_config cfg;
+        ema_frf_config_default(&cfg, fs, n, 1);
+        cfg.band_hi_hz = 400;
+        if (win) {
+            cfg.force_flat = end + 16;
+            cfg.force_taper = 16;
+        }
+        ema_frf_estimator *est;
+        assert_int_equal(ema_frf_estimator_create(&est, &cfg, NULL), EMA_OK);
+        const double *resp[1] = {a};
+        assert_int_equal(ema_frf_estimator_push(est, f, resp, NULL, NULL), EMA_OK);
+        size_t k0, nl;
+        ema_frf_estimator_lines(est, &k0, &nl);
+        double complex *h = malloc(nl * sizeof *h);
+        assert_int_equal(ema_frf_estimator_result(est, EMA_H1, h, NULL, nl, NULL), EMA_OK);
+        double df = fs / (double)n;
+        err[win] = 0;
+        for (size_t k = 0; k < nl; k++) {
+            double fl = (double)(k0 + k) * df;
+            if (fabs(fl - fn) > 6 * zeta * fn)
+                continue;
+            double complex want = accelerance(&m, 0, 0, 2 * M_PI * fl);
+            err[win] = fmax(err[win], cabs(h[k] / want - 1));
+        }
+        if (win)
+            check_around(&m, 0, 0, h, k0, nl, df, 0.005, 0.5);
+        free(h);
+        ema_frf_estimator_destroy(est);
+    }
+    print_message("# H1 around the resonance: %.2g off with the force window, %.2g without\n",
+                  err[1], err[0]);
+    assert_true(err[1] < 0.005);
+    assert_true(err[0] > 10 * err[1]); /* the test would see a window not applied */
+    free(f);
+    free(a);
+}
+
 /* An SDOF FRF's damping by linear least squares on 1/receptance = k - m w^2 + i c w. */
 static double fit_sdof_damping(const double complex *h_acc, size_t k0, size_t nl, double df,
                                double fn, double bw, double *fn_fit)
@@ -480,6 +534,7 @@ int main(void)
         cmocka_unit_test(two_dof_h1_matches_closed_form),
         cmocka_unit_test(noise_free_estimators_agree),
         cmocka_unit_test(output_noise_biases_h2_not_h1),
+        cmocka_unit_test(force_window_drops_what_follows_the_pulse),
         cmocka_unit_test(exponential_window_damping_and_level),
         cmocka_unit_test(mobility_from_acceleration),
         cmocka_unit_test(pulse_too_long_is_rejected),

@@ -216,6 +216,70 @@ static void spoiled_hits_rejected_with_reason(void **state)
     ema_campaign_free(c);
 }
 
+/* An offset on the response channel (20 % of its peak, as a drifting charge amplifier leaves):
+ * removed with the mean before the pulse, so that the FRFs equal those of the clean recording,
+ * also under an exponential window (which would turn a kept offset into a spectrum). */
+static void response_offset_is_removed(void **state)
+{
+    (void)state;
+    ema_recording *r = load(2);
+    size_t n = r->n_frames;
+    double peak = 0;
+    for (size_t k = 0; k < n; k++)
+        peak = fmax(peak, fabs(r->data[n + k]));
+    double *inter = malloc(2 * n * sizeof *inter);
+    char clean[512], off[512], camp[512];
+    snprintf(clean, sizeof clean, "%s/clean2.wav", tmpdir);
+    snprintf(off, sizeof off, "%s/offset2.wav", tmpdir);
+    for (int with = 0; with < 2; with++) {
+        for (size_t k = 0; k < n; k++)
+            inter[2 * k] = r->data[k], inter[2 * k + 1] = r->data[n + k] + with * 0.2 * peak;
+        write_wav(with ? off : clean, inter, n, 2, 25600);
+    }
+    free(inter);
+    ema_recording_free(r);
+    ema_frf_set *set[2];
+    for (int with = 0; with < 2; with++) {
+        const char *f1[1] = {with ? "offset2.wav" : "clean2.wav"};
+        snprintf(camp, sizeof camp, "%s/offset.json", tmpdir);
+        write_campaign(camp, f1, 1);
+        /* the same campaign with an exponential window ending at 5 % */
+        FILE *fp = fopen(camp, "r+");
+        assert_non_null(fp);
+        char text[4096];
+        size_t len = fread(text, 1, sizeof text - 1, fp);
+        text[len] = '\0';
+        char *e = strstr(text, "\"estimator\": \"H1\"");
+        assert_non_null(e);
+        char tail[512];
+        snprintf(tail, sizeof tail, "\"estimator\": \"H1\", \"exp_window_end\": 0.05}}\n");
+        strcpy(e, tail);
+        rewind(fp);
+        fputs(text, fp);
+        fclose(fp);
+        ema_campaign *c;
+        ema_frf_report *rep;
+        ema_error err;
+        assert_int_equal(ema_campaign_read(camp, &c, &err), EMA_OK);
+        assert_int_equal(ema_frf_run(c, NULL, &set[with], &rep, &err), EMA_OK);
+        assert_int_equal(rep->recordings[0].n_accepted, 1);
+        assert_true(set[with]->exp_window_tau_s > 0);
+        ema_frf_report_free(rep);
+        ema_campaign_free(c);
+    }
+    assert_int_equal(set[0]->n_freq, set[1]->n_freq);
+    double dmax = 0, hmax = 0;
+    for (size_t k = 0; k < set[0]->n_freq; k++) {
+        dmax = fmax(dmax, cabs(set[1]->h[k] - set[0]->h[k]));
+        hmax = fmax(hmax, cabs(set[0]->h[k]));
+    }
+    print_message("# offset of 20 %% of the response peak: largest FRF change %.3g of the peak\n",
+                  dmax / hmax);
+    assert_true(dmax <= 1e-6 * hmax); /* the float samples round the offset: 6e-9 */
+    ema_frf_set_free(set[0]);
+    ema_frf_set_free(set[1]);
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -227,6 +291,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(known_resonances_and_coherence),
         cmocka_unit_test(spoiled_hits_rejected_with_reason),
+        cmocka_unit_test(response_offset_is_removed),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

@@ -19,6 +19,25 @@ static void every_status_has_a_distinct_message(void **state)
     assert_string_equal(ema_strerror((ema_status)-1), "unknown status");
 }
 
+/* Each message says what its status means (status.h): a shifted or swapped table fails here. */
+static void each_message_says_what_its_status_means(void **state)
+{
+    (void)state;
+    static const struct {
+        ema_status st;
+        const char *word;
+    } want[] = {{EMA_OK, "success"},           {EMA_EINVAL, "invalid"},
+                {EMA_EDIM, "dimension"},       {EMA_ENOMEM, "memory"},
+                {EMA_EIO, "input/output"},     {EMA_EFORMAT, "malformed"},
+                {EMA_ENOCONV, "convergence"},  {EMA_ESINGULAR, "singular"},
+                {EMA_ENODATA, "no usable data"}, {EMA_EINTERNAL, "internal"}};
+    assert_int_equal(sizeof want / sizeof want[0], EMA_STATUS_COUNT);
+    for (size_t i = 0; i < sizeof want / sizeof want[0]; i++)
+        if (!strstr(ema_strerror(want[i].st), want[i].word))
+            fail_msg("ema_strerror(%d) = '%s', expected it to say '%s'", (int)want[i].st,
+                     ema_strerror(want[i].st), want[i].word);
+}
+
 static void detail_and_prefix(void **state)
 {
     (void)state;
@@ -102,6 +121,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(every_status_has_a_distinct_message),
+        cmocka_unit_test(each_message_says_what_its_status_means),
         cmocka_unit_test(detail_and_prefix),
         cmocka_unit_test(outfile_commit_and_abort),
         cmocka_unit_test(format_e_matches_printf),
