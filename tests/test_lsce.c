@@ -76,63 +76,101 @@ static size_t modes_in(const test_model *m, double lo, double hi)
     return n;
 }
 
-static void snr40_full_band(void **state)
-{
-    (void)state;
-    test_model m = tm_default();
-    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 11);
-    ema_modal_config cfg = ema_modal_config_default();
-    cfg.band_hz[0] = 20;
-    cfg.band_hz[1] = 330;
-    cfg.order_max = 40;
-    ema_mode_set *ms = NULL;
-    errs e = identify(s, &m, &cfg, 0, &ms);
-    assert_int_equal(e.n_found, m.n_modes); /* the pair 0.5 % apart resolved, nothing spurious */
-    assert_true(e.freq < 5e-4);
-    assert_true(e.damp < 0.02);
-    assert_true(e.mac > 0.999);
-    assert_true(e.scale < 0.02);
-    assert_string_equal(ms->scaling, "mass-normalised");
-    assert_string_equal(ms->frf_type, "accelerance");
-    for (size_t k = 0; k < ms->n_modes; k++)
-        assert_true(ms->modes[k].mpc > 0.99);
-    ema_mode_set_free(ms);
-    ema_frf_set_free(s);
-}
+/* Noise claims hold over seeds, not for one: each SNR is run with NSEED noise seeds, and the
+ * median and the worst of the errors are asserted. The bounds come from a run over 40 other
+ * seeds (the figures in each test's comment): a bound on the median sits near the 90th
+ * percentile of the single-seed errors, a bound on the worst about 1.5 times their largest. */
+enum { NSEED = 6 };
 
-static void snr30_and_20(void **state)
+typedef struct seed_errs {
+    double freq[NSEED], damp[NSEED], mac[NSEED], scale[NSEED];
+    int exact; /* seeds that found the model's modes and nothing else */
+} seed_errs;
+
+static seed_errs over_seeds(const test_model *truth, const test_model *m, double snr_db,
+                            uint64_t seed0)
 {
-    (void)state;
-    test_model m = tm_default();
-    const double snr[] = {30, 20};
-    /* 30 dB: every mode; 20 dB: the two separated middle modes (at 20 dB the pair 0.5 % apart is
-     * not resolved and the 281 Hz mode is lost). Tolerances: about twice the errors measured with these seeds. */
-    const double ftol[] = {3e-4, 1e-3}, dtol[] = {0.08, 0.12}, mtol[] = {0.995, 0.85};
-    for (int c = 0; c < 2; c++) {
-        ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, snr[c], 0, 23 + c);
+    seed_errs se = {{0}, {0}, {0}, {0}, 0};
+    for (int i = 0; i < NSEED; i++) {
+        ema_frf_set *s = tm_make(truth, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, snr_db, 0,
+                                 seed0 + (uint64_t)i);
         ema_modal_config cfg = ema_modal_config_default();
         cfg.band_hz[0] = 20;
         cfg.band_hz[1] = 330;
         cfg.order_max = 40;
-        print_message("# SNR %g dB\n", snr[c]);
-        test_model sep = m;
-        if (c == 1) { /* compare the separated modes only */
-            sep.n_modes = 0;
-            for (size_t r = 0; r < m.n_modes; r++)
-                if (r == 3 || r == 4) {
-                    sep.f_hz[sep.n_modes] = m.f_hz[r];
-                    sep.zeta[sep.n_modes] = m.zeta[r];
-                    memcpy(sep.phi[sep.n_modes], m.phi[r], sizeof m.phi[r]);
-                    sep.n_modes++;
-                }
+        print_message("# SNR %g dB, seed %llu\n", snr_db, (unsigned long long)(seed0 + i));
+        ema_mode_set *ms = NULL;
+        errs e = identify(s, m, &cfg, 0, &ms);
+        se.freq[i] = e.freq, se.damp[i] = e.damp, se.mac[i] = e.mac, se.scale[i] = e.scale;
+        se.exact += e.n_found == truth->n_modes;
+        assert_string_equal(ms->scaling, "mass-normalised");
+        for (size_t r = 0; snr_db >= 40 && r < m->n_modes; r++) { /* the model's modes: MPC */
+            size_t k = tm_nearest(ms, m->f_hz[r]);
+            if (ms->modes[k].mpc < 0.99)
+                fail_msg("seed %d: mode at %.3f Hz: MPC %.4f", i, m->f_hz[r], ms->modes[k].mpc);
         }
-        errs e = identify(s, &sep, &cfg, 0, NULL);
-        assert_true(e.n_found >= sep.n_modes);
-        assert_true(e.freq < ftol[c]);
-        assert_true(e.damp < dtol[c]);
-        assert_true(e.mac > mtol[c]);
+        ema_mode_set_free(ms);
         ema_frf_set_free(s);
     }
+    return se;
+}
+
+/* worst of v (largest, or smallest with lowest = 1) and the median */
+static void claim(const char *what, double *v, int lowest, double med_bound, double worst_bound)
+{
+    double worst = v[0];
+    for (int i = 1; i < NSEED; i++)
+        worst = lowest ? fmin(worst, v[i]) : fmax(worst, v[i]);
+    double med = ema_test_median(v, NSEED);
+    print_message("# %s: median %.5g (bound %.5g), worst %.5g (bound %.5g) over %d seeds\n", what,
+                  med, med_bound, worst, worst_bound, NSEED);
+    if (lowest ? !(med > med_bound && worst > worst_bound) : !(med < med_bound && worst < worst_bound))
+        fail_msg("%s: median %.4g, worst %.4g: expected %s %.4g and %.4g", what, med, worst,
+                 lowest ? "above" : "below", med_bound, worst_bound);
+}
+
+/* 40 dB, band 20-330 Hz: every mode, the pair 0.5 % apart resolved. 40 seeds: frequency error
+ * median 6e-5, largest 1.6e-4; damping 0.8 %, 2.1 %; MAC 0.9998, lowest 0.9993; mass
+ * normalisation 0.6 %, 2 %; a spurious seventh mode in 6 of the 40. */
+static void snr40_full_band(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    seed_errs se = over_seeds(&m, &m, 40, 5011);
+    claim("40 dB frequency error", se.freq, 0, 1.3e-4, 3e-4);
+    claim("40 dB damping error", se.damp, 0, 0.015, 0.035);
+    claim("40 dB MAC", se.mac, 1, 0.9995, 0.998);
+    claim("40 dB mass-normalisation error", se.scale, 0, 0.012, 0.035);
+    print_message("# 40 dB: the model's modes and nothing else in %d of %d seeds\n", se.exact,
+                  NSEED);
+    assert_true(2 * se.exact >= NSEED); /* 34 of the 40 */
+}
+
+/* 30 dB: every mode; 20 dB: the two separated middle modes (at 20 dB the pair 0.5 % apart is
+ * not resolved and the 281 Hz mode is lost). 40 seeds at 30 dB: frequency error median 2.2e-4,
+ * largest 5.4e-4; damping 3.6 %, 8.7 %; MAC 0.9974, lowest 0.987. At 20 dB: 2.2e-4, 8.7e-4;
+ * 2.2 %, 3.9 %; lowest MAC 0.9995. */
+static void snr30_and_20(void **state)
+{
+    (void)state;
+    test_model m = tm_default();
+    seed_errs se = over_seeds(&m, &m, 30, 5023);
+    claim("30 dB frequency error", se.freq, 0, 4e-4, 8e-4);
+    claim("30 dB damping error", se.damp, 0, 0.065, 0.13);
+    claim("30 dB MAC", se.mac, 1, 0.993, 0.98);
+    test_model sep = m; /* compare the separated modes only */
+    sep.n_modes = 0;
+    for (size_t r = 0; r < m.n_modes; r++)
+        if (r == 3 || r == 4) {
+            sep.f_hz[sep.n_modes] = m.f_hz[r];
+            sep.zeta[sep.n_modes] = m.zeta[r];
+            memcpy(sep.phi[sep.n_modes], m.phi[r], sizeof m.phi[r]);
+            sep.n_modes++;
+        }
+    se = over_seeds(&m, &sep, 20, 5124);
+    claim("20 dB frequency error", se.freq, 0, 5e-4, 1.3e-3);
+    claim("20 dB damping error", se.damp, 0, 0.035, 0.06);
+    claim("20 dB MAC", se.mac, 1, 0.9995, 0.998);
 }
 
 /* A band starting far above 0 Hz: the band's own time step must be used (with the full axis's

@@ -89,42 +89,61 @@ static ema_modal_config band_cfg(double lo, double hi, int order_max)
     return cfg;
 }
 
-/* 40 dB, band 20-330 Hz: every mode (the pair 0.5 % apart resolved), nothing else;
- * frequency < 0.05 %, damping < 2 %, MAC > 0.999. */
+/* Noise claims hold over seeds, not for one: each SNR is run with NSEED noise seeds (LSCE on the
+ * first, for comparison in the output), and the median and the worst error are asserted. The
+ * bounds come from a run over 40 other seeds (the figures in each test's comment): a bound on the
+ * median near the 90th percentile of the single-seed errors, on the worst about 1.5 times their
+ * largest. */
+enum { NSEED = 6 };
+
+static void seed_claims(double snr_db, uint64_t seed0, const double fb[2], const double db[2],
+                        const double mb[2])
+{
+    test_model m = tm_default();
+    double fe[NSEED], de[NSEED], mac[NSEED], fw = 0, dw = 0, mw = 1;
+    for (int i = 0; i < NSEED; i++) {
+        ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, snr_db, 0,
+                                 seed0 + (uint64_t)i);
+        ema_modal_config cfg = band_cfg(20, 330, 20);
+        print_message("# SNR %g dB, seed %llu\n", snr_db, (unsigned long long)(seed0 + i));
+        errs e = identify(s, &m, &cfg, 1);
+        if (i == 0) {
+            ema_modal_config cl = band_cfg(20, 330, 40);
+            identify(s, &m, &cl, 0);
+        }
+        assert_int_equal(e.n_found, m.n_modes); /* every mode, nothing else: 40 of 40 seeds */
+        assert_int_equal(e.n_matched, m.n_modes);
+        fe[i] = e.freq, de[i] = e.damp, mac[i] = e.mac;
+        fw = fmax(fw, e.freq), dw = fmax(dw, e.damp), mw = fmin(mw, e.mac);
+        ema_frf_set_free(s);
+    }
+    double fm = ema_test_median(fe, NSEED), dm = ema_test_median(de, NSEED),
+           mm = ema_test_median(mac, NSEED);
+    print_message("# %g dB over %d seeds: frequency error median %.3g, worst %.3g; damping %.3g, "
+                  "%.3g; MAC %.5f, lowest %.5f\n", snr_db, NSEED, fm, fw, dm, dw, mm, mw);
+    assert_true(fm < fb[0] && fw < fb[1]);
+    assert_true(dm < db[0] && dw < db[1]);
+    assert_true(mm > mb[0] && mw > mb[1]);
+}
+
+/* 40 dB, band 20-330 Hz: every mode (the pair 0.5 % apart resolved), nothing else. 40 seeds:
+ * frequency error median 2.6e-5, largest 7.1e-5; damping 1.3 %, 2.4 %; MAC 0.9997, lowest
+ * 0.9991. */
 static void snr40_full_band(void **state)
 {
     (void)state;
-    test_model m = tm_default();
-    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 40, 0, 11);
-    ema_modal_config cfg = band_cfg(20, 330, 20);
-    errs e = identify(s, &m, &cfg, 1);
-    ema_modal_config cl = band_cfg(20, 330, 40);
-    identify(s, &m, &cl, 0);
-    assert_int_equal(e.n_found, m.n_modes);
-    assert_int_equal(e.n_matched, m.n_modes);
-    assert_true(e.freq < 5e-4);
-    assert_true(e.damp < 0.02);
-    assert_true(e.mac > 0.999);
-    ema_frf_set_free(s);
+    seed_claims(40, 6011, (const double[]){1e-4, 5e-4}, (const double[]){0.02, 0.035},
+                (const double[]){0.9995, 0.998});
 }
 
-
-/* 30 dB: every mode, looser tolerances (about twice the errors measured with this seed: the
- * damping of the lightly damped close pair is 10 % off, LSCE's 4 %). */
+/* 30 dB: every mode, looser tolerances (the damping of the lightly damped close pair is about
+ * 10 % off, LSCE's 4 %). 40 seeds: frequency error median 9.3e-5, largest 2.3e-4; damping 11.5 %,
+ * 14.2 %; MAC 0.977, lowest 0.966. */
 static void snr30(void **state)
 {
     (void)state;
-    test_model m = tm_default();
-    ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 30, 0, 23);
-    ema_modal_config cfg = band_cfg(20, 330, 20);
-    errs e = identify(s, &m, &cfg, 1);
-    ema_modal_config cl = band_cfg(20, 330, 40);
-    identify(s, &m, &cl, 0);
-    assert_int_equal(e.n_matched, m.n_modes);
-    assert_true(e.freq < 3e-4);
-    assert_true(e.damp < 0.2);
-    assert_true(e.mac > 0.96);
-    ema_frf_set_free(s);
+    seed_claims(30, 6023, (const double[]){2e-4, 4e-4}, (const double[]){0.14, 0.2},
+                (const double[]){0.97, 0.95});
 }
 
 /* Bands far above 0 Hz: 130-320 Hz (dt = 1/(2 f_hi)) and 200-330 Hz, where band-pass sampling

@@ -290,12 +290,18 @@ static size_t identify(const ema_frf_set *s, const ring_model *m, int plscf, dou
 }
 
 /* 40 dB: every mode, the trio 0.1 % and 0.4 % apart included, within 0.05 % and 2 %, shapes
- * MAC > 0.999, nothing else; the sine channels (noise only) give no mode. The whole set by pLSCF
- * with the 16 hammer points as matrix dimension, for comparison, in the output. */
+ * MAC > 0.999, nothing else; the sine channels (noise only) give no mode (20 of 20 other seeds:
+ * the claim is asserted for three). The whole set by pLSCF with the 16 hammer points as matrix
+ * dimension, for comparison, in the output. */
 static void ring_40db(void **state)
 {
     (void)state;
     ring_model m = ring_default();
+    for (uint64_t seed = 105; seed <= 205; seed += 100) {
+        ema_frf_set *o = ring_set(&m, 12.0, 40, seed);
+        identify(o, &m, 1, 5e-4, 0.02, 0.999, 1);
+        ema_frf_set_free(o);
+    }
     ema_frf_set *s = ring_set(&m, 12.0, 40, 5);
     identify(s, &m, 1, 5e-4, 0.02, 0.999, 1);
     identify(s, &m, 0, 5e-4, 0.02, 0.999, 0);
@@ -325,14 +331,23 @@ static void ring_40db(void **state)
     ema_frf_set_free(s);
 }
 
-/* 30 dB: every mode within 0.1 % and 5 %, MAC > 0.99. */
+/* 30 dB: every mode within 0.1 % and 5 %, MAC > 0.99, in every seed; a spurious ninth mode in
+ * some (5 of 20 other seeds): nothing else in at least half of the four seeds run here. */
 static void ring_30db(void **state)
 {
     (void)state;
     ring_model m = ring_default();
-    ema_frf_set *s = ring_set(&m, 0.0, 30, 17);
-    identify(s, &m, 1, 1e-3, 0.05, 0.99, 1);
-    ema_frf_set_free(s);
+    enum { NSEED = 4 };
+    int exact = 0;
+    for (uint64_t i = 0; i < NSEED; i++) {
+        ema_frf_set *s = ring_set(&m, 0.0, 30, 17 + 100 * i);
+        size_t n_id = 0;
+        assert_int_equal(identify_leak(s, &m, 1, 1e-3, 0.05, 0.99, 0, -1, &n_id), m.n_modes);
+        exact += n_id == m.n_modes;
+        ema_frf_set_free(s);
+    }
+    print_message("# 30 dB: the 8 modes and nothing else in %d of %d seeds\n", exact, NSEED);
+    assert_true(2 * exact >= NSEED);
 }
 
 /* A test not exactly axisymmetric: the hammer of point 5 reads 3 % high (its FRFs 3 % low),
