@@ -14,7 +14,11 @@ FUZZ_SECONDS ?= 30
 EMA = $(BUILD)/tools/ema
 DEMO_OUT ?= demo-out
 
-.PHONY: all deps test-deps ci-deps build test test-asan test-valgrind fuzz-smoke demo bench clean
+MUTATE_DIR ?= $(BUILD)-mutate
+MUTATE_JOBS ?= 2
+
+.PHONY: all deps test-deps ci-deps build test test-asan test-valgrind fuzz-smoke demo bench clean \
+  mutate
 
 all: build
 
@@ -63,6 +67,14 @@ fuzz-smoke: ci-deps deps
 	bash fuzz/build.sh $(FUZZ_BUILD)
 	bash fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
+# The mutation check (tests/mutate/): each breakage of tests/mutate/mutants.txt applied to a copy
+# of the tree in $(MUTATE_DIR), rebuilt, and run against the tests that should catch it; ends
+# with "N of M caught". Not part of `make test`. MUTANTS=name,... runs only those; results of an
+# unchanged tree are reused (MUTATE_FRESH=1 starts over).
+mutate: deps test-deps
+	python3 tests/mutate/mutate.py --dir $(MUTATE_DIR) --jobs $(MUTATE_JOBS) \
+	  $(if $(MUTANTS),--only $(MUTANTS)) $(if $(MUTATE_FRESH),--fresh)
+
 bench: build
 	meson test -C $(BUILD) --benchmark --verbose
 
@@ -70,4 +82,4 @@ demo: build
 	bash sample-data/demo.sh $(EMA) $(DEMO_OUT)
 
 clean:
-	rm -rf $(BUILD) $(DEMO_OUT) $(ASAN_BUILD) $(FUZZ_BUILD)
+	rm -rf $(BUILD) $(DEMO_OUT) $(ASAN_BUILD) $(FUZZ_BUILD) $(MUTATE_DIR)
