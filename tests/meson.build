@@ -1,7 +1,11 @@
 # One cmocka program per library module, plus end-to-end CLI tests (shell scripts in cli/) and the
 # bad-input catalogue. Every test is listed here explicitly: a listed file that is missing fails
 # the build (files() checks that it exists), and no test is dropped without a word.
+# An independent virtual hammer test of the continuous tire (closed form, no libema): data that
+# `ema simulate` did not make (gen/ringgen.c; `ringgen --help`).
+ringgen = executable('ringgen', 'gen/ringgen.c', dependencies: [sndfile_dep, fftw_dep, m_dep])
 test_env = environment()
+test_env.set('EMA_RINGGEN', ringgen.full_path())
 test_env.set('CMOCKA_MESSAGE_OUTPUT', 'TAP')
 test_env.set('EMA_TEST_DATA', meson.current_source_dir() / 'data')
 test_env.set('EMA_SOURCE_ROOT', meson.project_source_root())
@@ -33,6 +37,7 @@ unit_tests = {
   'tire_fit': [['unit'], 600],
   'simulate': [['unit'], 300],
   'diagnose': [['unit'], 600],
+  'tire_damping': [['unit'], 300],
   'plot': [['unit'], 120],
 }
 foreach name, spec : unit_tests
@@ -50,17 +55,23 @@ cli_tests = {
   'cli-frf': [['cli'], 300],
   'cli-modes': [['cli'], 300],
   'cli-mac': [['cli'], 120],
-  'cli-tire': [['cli'], 120],
+  'cli-uff': [['cli'], 120],
+  'cli-mac-split': [['cli'], 120],
+  'cli-install': [['cli'], 120],
+  'cli-tire': [['cli'], 600],
   'cli-tire-fit': [['cli'], 120],
   'chain-tire': [['chain'], 900],
   'cli-diagnose': [['chain'], 900],
+  'cli-damping': [['cli'], 300],
+  'chain-damping': [['chain'], 900],
   'cli-mac-chain': [['chain'], 300],
+  'chain-ringgen': [['chain'], 300],
   'cli-report': [['cli'], 900],
   'cli-interrupt': [['cli'], 120],
 }
 foreach name, spec : cli_tests
   test(name, sh, args: [run_tap, files('cli' / name + '.sh')], suite: spec[0],
-    timeout: spec[1], protocol: 'tap', env: test_env, depends: [ema_exe])
+    timeout: spec[1], protocol: 'tap', env: test_env, depends: [ema_exe, ringgen])
 endforeach
 # `meson test --setup valgrind --suite cli --suite bad-input`: every `ema` run of the CLI scripts
 # under memcheck ($EMA_WRAPPER); any error or leak makes valgrind exit 99, which fails the case.
