@@ -139,8 +139,17 @@ class Worker:
                 raise RuntimeError("meson setup failed:\n" + r.stdout + r.stderr)
         return self.ninja()
 
-    def ninja(self):
-        r = subprocess.run(["ninja", "-C", self.build, "-j", "1"], capture_output=True, text=True)
+    def ninja(self, tests=None):
+        """Builds everything, or only what the named tests run (their programs and the targets
+        meson says they depend on: fewer programs to relink per breakage)."""
+        targets = []
+        if tests is not None:
+            if not hasattr(self, "needs"):
+                self.needs = test_targets(self.build)
+            for t in tests:
+                targets += self.needs.get(t, [])
+        r = subprocess.run(["ninja", "-C", self.build, "-j", "1"] + sorted(set(targets)),
+                           capture_output=True, text=True)
         return r.returncode, r.stdout[-3000:] + r.stderr[-3000:]
 
     def run_tests(self, tests, tag, multiplier):
@@ -162,6 +171,24 @@ class Worker:
         for t in tests:
             results.setdefault(t, "NOT RUN")
         return results
+
+
+def test_targets(build):
+    """{test name: ninja targets it needs}, from meson's introspection."""
+    def intro(what):
+        r = subprocess.run(["meson", "introspect", build, what], capture_output=True, text=True,
+                           check=True)
+        return json.loads(r.stdout)
+    files = {t["id"]: [os.path.relpath(f, build) for f in t["filename"]]
+             for t in intro("--targets")}
+    out = {}
+    for t in intro("--tests"):
+        need = [f for d in t.get("depends", []) for f in files.get(d, [])]
+        exe = t["cmd"][0]
+        if exe.startswith(os.path.abspath(build) + os.sep):
+            need.append(os.path.relpath(exe, build))
+        out[t["name"]] = need
+    return out
 
 
 def failed(results):
@@ -336,16 +363,17 @@ def main():
             try:
                 with open(path, "w", encoding="utf-8") as fp:
                     fp.write(orig.replace(m["old"], m["new"], 1))
-                rc, log = w.ninja()
+                tests = all_tests if a.all_tests else m["tests"]
+                rc, log = w.ninja(None if a.all_tests else tests)
                 if rc:
                     status, caught, extra = "build-failed", "", log.strip().split("\n")[-1]
                 else:
-                    tests = all_tests if a.all_tests else m["tests"]
                     res = w.run_tests(tests, m["name"], a.timeout_multiplier)
                     caught = failed(res)
                     extra = ""
                     if not caught and not a.all_tests and not a.no_escalate:
                         rest = [t for t in all_tests if t not in tests]
+                        rc, log = w.ninja()
                         res2 = w.run_tests(rest, m["name"] + "-rest", a.timeout_multiplier)
                         caught = failed(res2)
                         extra = "outside its list" if caught else ""
