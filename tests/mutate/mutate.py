@@ -14,7 +14,8 @@ runs so that only changed files are rebuilt. The working tree itself is only rea
 Per breakage the tests of its "tests:" line run (all of them with --all-tests); if none fails,
 the rest of the suite runs too, so that a breakage caught elsewhere is reported with the test
 that caught it. Results are kept in DIR/results.tsv, keyed by the breakage and the content of
-the whole tree: a run that was interrupted resumes where it stopped (--fresh starts over).
+the whole tree (Markdown documents aside): a run that was interrupted resumes where it stopped
+(--fresh starts over).
 
 Exit status: 0 when every selected breakage was caught; 1 when one survived, is stale or does
 not build, or the unbroken copy fails its tests; 2 on a usage error.
@@ -90,8 +91,12 @@ def tree_files(root):
 
 
 def tree_hash(root, files):
+    """Hash of what the build and the tests read: every file but the Markdown documents (an
+    edited document keeps the results of an earlier run)."""
     h = hashlib.sha256()
     for f in files:
+        if f.endswith(".md"):
+            continue
         h.update(f.encode() + b"\0")
         with open(os.path.join(root, f), "rb") as fp:
             h.update(hashlib.sha256(fp.read()).digest())
