@@ -1,5 +1,6 @@
-# One cmocka program per library module (built as soon as its file exists), plus end-to-end CLI
-# tests (shell scripts in cli/) and the bad-input catalogue.
+# One cmocka program per library module, plus end-to-end CLI tests (shell scripts in cli/) and the
+# bad-input catalogue. Every test is listed here explicitly: a listed file that is missing fails
+# the build (files() checks that it exists), and no test is dropped without a word.
 # An independent virtual hammer test of the continuous tire (closed form, no libema): data that
 # `ema simulate` did not make (gen/ringgen.c; `ringgen --help`).
 ringgen = executable('ringgen', 'gen/ringgen.c', dependencies: [sndfile_dep, fftw_dep, m_dep])
@@ -14,14 +15,20 @@ cmocka_dep = dependency('cmocka')
 unit_tests = {
   # name: [suites, timeout_s]
   'status': [['unit'], 30],
+  'io': [['unit'], 30],
   'campaign': [['unit'], 60],
   'recording': [['unit'], 60],
+  'hits': [['unit'], 30],
+  'window': [['unit'], 30],
   'frf': [['unit'], 120],
   'frf_real': [['real-data'], 120],
   'uff': [['unit', 'real-data'], 120],
   'modes': [['unit'], 60],
   'screen': [['unit', 'real-data'], 120],
   'identify': [['unit'], 300],
+  'frfset': [['unit'], 30],
+  'stab': [['unit'], 30],
+  'lsfd': [['unit'], 30],
   'lsce': [['unit'], 300],
   'plscf': [['unit'], 300],
   'wavenumber': [['unit'], 120],
@@ -37,15 +44,15 @@ unit_tests = {
   'plot': [['unit'], 120],
 }
 foreach name, spec : unit_tests
-  src = 'test_' + name + '.c'
-  if fs.exists(src)
-    exe = executable('test_' + name, src, dependencies: [ema_private_dep, cmocka_dep])
-    test(name, exe, suite: spec[0], timeout: spec[1], protocol: 'tap', env: test_env)
-  endif
+  exe = executable('test_' + name, files('test_' + name + '.c'),
+    dependencies: [ema_private_dep, cmocka_dep])
+  test(name, exe, suite: spec[0], timeout: spec[1], protocol: 'tap', env: test_env)
 endforeach
 
-# End-to-end tests of the `ema` command: each cli/<name>.sh runs the built tool.
+# End-to-end tests of the `ema` command: each cli/<name>.sh runs the built tool. They print their
+# TAP plan last; cli/run-tap.sh fails a script that stops before it (meson alone would not).
 sh = find_program('bash')
+run_tap = files('cli/run-tap.sh')
 cli_tests = {
   'cli-basic': [['cli'], 60],
   'cli-frf': [['cli'], 300],
@@ -68,11 +75,8 @@ cli_tests = {
   'cli-interrupt': [['cli'], 120],
 }
 foreach name, spec : cli_tests
-  script = 'cli' / name + '.sh'
-  if fs.exists(script)
-    test(name, sh, args: [files(script)], suite: spec[0], timeout: spec[1], protocol: 'tap',
-      env: test_env, depends: [ema_exe, ringgen])
-  endif
+  test(name, sh, args: [run_tap, files('cli' / name + '.sh')], suite: spec[0],
+    timeout: spec[1], protocol: 'tap', env: test_env, depends: [ema_exe, ringgen])
 endforeach
 # `meson test --setup valgrind --suite cli --suite bad-input`: every `ema` run of the CLI scripts
 # under memcheck ($EMA_WRAPPER); any error or leak makes valgrind exit 99, which fails the case.
@@ -80,8 +84,6 @@ add_test_setup('valgrind', timeout_multiplier: 20, env: {'EMA_WRAPPER': ' '.join
   'valgrind', '-q', '--error-exitcode=99', '--leak-check=full',
   '--show-leak-kinds=definite,indirect', '--errors-for-leak-kinds=definite,indirect',
   '--suppressions=' + meson.current_source_dir() / 'valgrind.supp'])})
-if fs.exists('bad-input/run.sh')
-  mkwav = executable('mkwav', 'bad-input/mkwav.c', dependencies: [sndfile_dep, m_dep])
-  test('bad-input', sh, args: [files('bad-input/run.sh'), mkwav.full_path()], suite: ['bad-input'],
-    timeout: 600, protocol: 'tap', env: test_env, depends: [ema_exe, mkwav])
-endif
+mkwav = executable('mkwav', files('bad-input/mkwav.c'), dependencies: [sndfile_dep, m_dep])
+test('bad-input', sh, args: [run_tap, files('bad-input/run.sh'), mkwav.full_path()],
+  suite: ['bad-input'], timeout: 600, protocol: 'tap', env: test_env, depends: [ema_exe, mkwav])
