@@ -26,9 +26,16 @@ void *ema_calloc(size_t n, size_t sz);
 void ema_strlcpy(char *dst, const char *src, size_t cap);
 
 /* Format v like printf("%*.*E", width, prec, v) into buf (cap >= width + 1 and >= prec + 9),
- * without the locale machinery: about ten times faster, for the fixed-width numbers of UFF files.
- * Precisions above 14 go to printf. The last digit may differ from printf's by one where v lies
- * within a rounding error of a tie. Returns the number of characters written. */
+ * without the locale machinery, for the fixed-width numbers of UFF files: the same text as printf
+ * (C locale, default rounding mode) for every v, the nearest decimal of the binary value. Values
+ * too close to a rounding tie for the fast path to decide, non-finite values, |v| outside
+ * [1e-280, 1e280] and precisions above 14 are formatted by printf itself. Returns the number of
+ * characters written. */
 int ema_format_e(char *buf, size_t cap, double v, int width, int prec);
+
+/* v[0 .. n) formatted one after the other as by ema_format_e, without separators or a final
+ * NUL, into buf (room for n * max(width, prec + 8) + 1 characters). Returns the characters
+ * written. */
+size_t ema_format_e_row(char *buf, const double *v, size_t n, int width, int prec);
 
 #endif

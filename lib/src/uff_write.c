@@ -5,6 +5,7 @@
  * parsing itself is in uff.c). */
 #include <float.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,12 +15,14 @@
 #include "ema/uff.h"
 #include "internal.h"
 
-/* Copy at most width bytes of s, control bytes as blanks; "NONE" when empty. */
-/* The ASCII values of a dataset go through a buffer: one fwrite per 16 KiB, not per number. */
+/* What a UFF file is written through: one buffer for the whole file, handed to fwrite every
+ * 256 KiB, headers, numbers and binary records alike. */
+#define TEXT_OUT_BYTES (256u * 1024u)
+
 typedef struct {
     FILE *fp;
     size_t n;
-    char b[16384];
+    char *b;             /* TEXT_OUT_BYTES */
 } text_out;
 
 static void text_flush(text_out *t)
@@ -29,21 +32,40 @@ static void text_flush(text_out *t)
     t->n = 0;
 }
 
-/* One fixed-width E-format number (ema_format_e: printf's "%W.PE" without its cost). */
+/* Room for need more characters (need <= TEXT_OUT_BYTES). */
+static char *text_room(text_out *t, size_t need)
+{
+    if (t->n + need > TEXT_OUT_BYTES)
+        text_flush(t);
+    return t->b + t->n;
+}
+
+/* One line of at most 255 characters, printf-style. */
+static void text_printf(text_out *t, const char *fmt, ...) EMA_PRINTF(2, 3);
+
+static void text_printf(text_out *t, const char *fmt, ...)
+{
+    char *o = text_room(t, 256);
+    va_list ap;
+    va_start(ap, fmt);
+    int k = vsnprintf(o, 256, fmt, ap);
+    va_end(ap);
+    t->n += k < 0 ? 0 : k > 255 ? 255 : (size_t)k;
+}
+
+/* One fixed-width E-format number (ema_format_e_row: printf's "%W.PE" without its cost). */
 static void put_e(text_out *t, double v, int width, int prec)
 {
-    if (t->n + 64 > sizeof t->b)
-        text_flush(t);
-    t->n += (size_t)ema_format_e(t->b + t->n, 64, v, width, prec);
+    t->n += ema_format_e_row(text_room(t, 64), &v, 1, width, prec);
 }
 
 static void put_nl(text_out *t)
 {
-    if (t->n + 1 > sizeof t->b)
-        text_flush(t);
-    t->b[t->n++] = '\n';
+    *text_room(t, 1) = '\n';
+    t->n++;
 }
 
+/* Copy at most width bytes of s, control bytes as blanks; "NONE" when empty. */
 static void clean(char *dst, size_t width, const char *s)
 {
     size_t k = 0;
@@ -106,30 +128,31 @@ static ema_status check_58(const ema_uff_58 *r, size_t idx, ema_error *err)
     return EMA_OK;
 }
 
-static void put_le(FILE *fp, const double *v, size_t n, int single)
+/* n values little-endian, as 32-bit floats (single) or 64-bit doubles. */
+static void put_le(text_out *t, const double *v, size_t n, int single)
 {
-    unsigned char buf[4096];
-    size_t k = 0;
     for (size_t i = 0; i < n; i++) {
+        unsigned char *o = (unsigned char *)text_room(t, 8);
         if (single) {
             float f = (float)v[i];
             uint32_t u;
             memcpy(&u, &f, sizeof u);
             for (int b = 0; b < 4; b++)
-                buf[k++] = (unsigned char)(u >> (8 * b));
+                o[b] = (unsigned char)(u >> (8 * b));
+            t->n += 4;
         } else {
             uint64_t u;
             memcpy(&u, &v[i], sizeof u);
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) &&                                 \
+    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+            memcpy(o, &u, 8);
+#else
             for (int b = 0; b < 8; b++)
-                buf[k++] = (unsigned char)(u >> (8 * b));
-        }
-        if (k + 8 > sizeof buf) {
-            fwrite(buf, 1, k, fp);
-            k = 0;
+                o[b] = (unsigned char)(u >> (8 * b));
+#endif
+            t->n += 8;
         }
     }
-    if (k)
-        fwrite(buf, 1, k, fp);
 }
 
 /* Record 12 in ASCII, in the layouts of docs/uff.md. */
@@ -149,10 +172,13 @@ static void put_values(text_out *t, const ema_uff_58 *r, size_t per, size_t tota
         if (col)
             put_nl(t);
     } else if (r->even) {
-        for (size_t i = 0; i < total; i++) {
-            put_e(t, r->y[i], 20, 12);
-            if (i % 4 == 3 || i + 1 == total)
-                put_nl(t);
+        /* four E20.12 numbers per line, a line at a time */
+        for (size_t i = 0; i < total; i += 4) {
+            size_t m = total - i < 4 ? total - i : 4;
+            char *o = text_room(t, 4 * 20 + 2);
+            size_t k = ema_format_e_row(o, r->y + i, m, 20, 12);
+            o[k] = '\n';
+            t->n += k + 1;
         }
     } else if (!cplx) {
         for (size_t i = 0; i < r->n; i++) {
@@ -173,52 +199,81 @@ static void put_values(text_out *t, const ema_uff_58 *r, size_t per, size_t tota
 }
 
 /* One dataset 58 / 58b (already checked). */
-static void put_58(FILE *fp, const ema_uff_58 *r)
+static void put_58(text_out *t, const ema_uff_58 *r)
 {
     int cplx = r->ordinate_type >= 5, single = r->ordinate_type == 2 || r->ordinate_type == 5;
     size_t per = (cplx ? 2u : 1u) + (r->even ? 0u : 1u);
     size_t total = r->n * per;
     char s[96], s2[96];
-    fprintf(fp, "%6d\n", -1);
+    text_printf(t, "%6d\n", -1);
     if (r->binary)
-        fprintf(fp, "%6d%c%6d%6d%12d%12zu%6d%6d%12d%12d\n", 58, 'b', 1, 2, 11,
-                total * (single ? 4u : 8u), 0, 0, 0, 0);
+        text_printf(t, "%6d%c%6d%6d%12d%12zu%6d%6d%12d%12d\n", 58, 'b', 1, 2, 11,
+                    total * (single ? 4u : 8u), 0, 0, 0, 0);
     else
-        fprintf(fp, "%6d\n", 58);
+        text_printf(t, "%6d\n", 58);
     for (int k = 0; k < 5; k++) {
         clean(s, 80, r->id[k]);
-        fprintf(fp, "%s\n", s);
+        text_printf(t, "%s\n", s);
     }
     clean(s, 10, r->resp_entity);
     clean(s2, 10, r->ref_entity);
-    fprintf(fp, "%5d%10d%5d%10d %-10s%10d%4d %-10s%10d%4d\n", r->function_type, r->function_id,
-            r->version, r->load_case, s, r->resp_node, r->resp_dir, s2, r->ref_node, r->ref_dir);
-    fprintf(fp, "%10d%10zu%10d%13.5E%13.5E%13.5E\n", r->ordinate_type, r->n, r->even ? 1 : 0,
-            r->even ? r->x0 : 0.0, r->even ? r->dx : 0.0, r->z);
+    text_printf(t, "%5d%10d%5d%10d %-10s%10d%4d %-10s%10d%4d\n", r->function_type,
+                r->function_id, r->version, r->load_case, s, r->resp_node, r->resp_dir, s2,
+                r->ref_node, r->ref_dir);
+    text_printf(t, "%10d%10zu%10d", r->ordinate_type, r->n, r->even ? 1 : 0);
+    put_e(t, r->even ? r->x0 : 0.0, 13, 5);
+    put_e(t, r->even ? r->dx : 0.0, 13, 5);
+    put_e(t, r->z, 13, 5);
+    put_nl(t);
     for (int a = 0; a < 4; a++) {
         clean(s, 20, r->axis[a].label);
         clean(s2, 20, r->axis[a].units);
-        fprintf(fp, "%10d%5d%5d%5d %-20s %-20s\n", r->axis[a].data_type, r->axis[a].length_exp,
-                r->axis[a].force_exp, r->axis[a].temp_exp, s, s2);
+        text_printf(t, "%10d%5d%5d%5d %-20s %-20s\n", r->axis[a].data_type,
+                    r->axis[a].length_exp, r->axis[a].force_exp, r->axis[a].temp_exp, s, s2);
     }
     /* interleave abscissa and ordinate as the data record holds them */
     if (r->binary) {
         if (r->even) {
-            put_le(fp, r->y, total, single);
+            put_le(t, r->y, total, single);
         } else {
             for (size_t i = 0; i < r->n; i++) {
                 double v[3] = {r->x[i], r->y[i * (per - 1)], cplx ? r->y[2 * i + 1] : 0.0};
-                put_le(fp, v, per, single);
+                put_le(t, v, per, single);
             }
         }
     } else {
-        text_out t;
-        t.fp = fp;
-        t.n = 0;
-        put_values(&t, r, per, total, cplx, single);
-        text_flush(&t);
+        put_values(t, r, per, total, cplx, single);
     }
-    fprintf(fp, "%6d\n", -1);
+    text_printf(t, "%6d\n", -1);
+}
+
+/* Open path as an output file with its buffer (released by text_close). */
+static ema_status text_open(text_out *t, ema_outfile *of, const char *path, ema_error *err)
+{
+    t->n = 0;
+    t->b = malloc(TEXT_OUT_BYTES);
+    if (!t->b)
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", path ? path : "");
+    ema_status st = ema_outfile_open(of, path, err);
+    if (st) {
+        free(t->b);
+        t->b = NULL;
+        return st;
+    }
+    t->fp = of->fp;
+    return EMA_OK;
+}
+
+/* Flush, commit (or abort on failure) and release. */
+static ema_status text_close(text_out *t, ema_outfile *of, ema_error *err)
+{
+    text_flush(t);
+    free(t->b);
+    t->b = NULL;
+    ema_status st = ema_outfile_commit(of, err);
+    if (st)
+        ema_outfile_abort(of);
+    return st;
 }
 
 ema_status ema_uff_write_58(const char *path, const ema_uff_58 *rec, size_t n, ema_error *err)
@@ -233,15 +288,13 @@ ema_status ema_uff_write_58(const char *path, const ema_uff_58 *rec, size_t n, e
         }
     }
     ema_outfile of;
-    ema_status st = ema_outfile_open(&of, path, err);
+    text_out t;
+    ema_status st = text_open(&t, &of, path, err);
     if (st)
         return st;
     for (size_t i = 0; i < n; i++)
-        put_58(of.fp, &rec[i]);
-    st = ema_outfile_commit(&of, err);
-    if (st)
-        ema_outfile_abort(&of);
-    return st;
+        put_58(&t, &rec[i]);
+    return text_close(&t, &of, err);
 }
 
 /* ---- FRF sets ------------------------------------------------------------------------------- */
@@ -320,7 +373,8 @@ ema_status ema_uff_write_frf_set(const char *path, const ema_frf_set *set, int b
                             "not fit the UFF fields (I10, I4)", path, i + 1, set->resp_node[i],
                             set->resp_dir[i], set->ref_node[i], set->ref_dir[i]);
     ema_outfile of;
-    ema_status st = ema_outfile_open(&of, path, err);
+    text_out t;
+    ema_status st = text_open(&t, &of, path, err);
     if (st)
         return st;
     for (int pass = 0; pass < (set->coherence ? 2 : 1); pass++) {
@@ -355,13 +409,10 @@ ema_status ema_uff_write_frf_set(const char *path, const ema_frf_set *set, int b
                          r.resp_node, r.resp_dir, r.ref_node, r.ref_dir);
                 r.id[3][0] = '\0';
             }
-            put_58(of.fp, &r);
+            put_58(&t, &r);
         }
     }
-    st = ema_outfile_commit(&of, err);
-    if (st)
-        ema_outfile_abort(&of);
-    return st;
+    return text_close(&t, &of, err);
 }
 
 /* ---- mode sets ------------------------------------------------------------------------------ */
