@@ -341,6 +341,62 @@ static void test_damping(void **state)
     assert_close(ema_tire_damping_ratio(&p, 1, 99, 123.4), 0.0237, 0, 0);
 }
 
+/* The sensor mass's per-harmonic frequencies (the secular equation over the uniform tire's
+ * harmonics) against the dense FD eigenproblem (LAPACK on the assembled 2N x 2N matrices, the
+ * point mass in the mass matrix): every cos and sin member of n <= 64 is a dense frequency, to
+ * 1e-9 below 400 Hz and 1e-7 up to the 6 kHz of opposite-direction n = 64. N = 240 takes every
+ * harmonic's poles; N = 600 also the far harmonics' static terms (n = 257..300). The continuous
+ * model's against the FD model's extrapolated to N -> infinity (Richardson, O(1/N^2), N = 20000
+ * and 40000), to 1e-10. */
+static void test_sensor_mass_exact(void **state)
+{
+    (void)state;
+    ema_tire_params p;
+    odd_params(&p);
+    p.effect = EMA_TIRE_EFFECT_SENSOR_MASS;
+    p.sensor_mass_kg = 0.63;
+    int Ns[] = {240, 600};
+    for (size_t t = 0; t < 2; t++) {
+        int N = Ns[t];
+        ema_mode_set *ms;
+        assert_int_equal(ema_tire_effect_modes(&p, N, EMA_TIRE_SOLVER_DENSE, -1, &ms, NULL),
+                         EMA_OK);
+        assert_int_equal(ms->n_modes, 2 * (size_t)N);
+        double worst = 0.0, worst_band = 0.0, max_shift = 0.0;
+        for (int n = 0; n <= 64; n++) {
+            double fc[2], fs[2];
+            assert_int_equal(ema_tire_effect_harmonic(&p, N, n, fc, fs, NULL), EMA_OK);
+            for (int k = 0; k < 4; k++) {
+                double f = k < 2 ? fc[k] : fs[k - 2], e = INFINITY;
+                for (size_t j = 0; j < ms->n_modes; j++)
+                    e = fmin(e, fabs(ms->modes[j].frequency_hz / f - 1.0));
+                worst = fmax(worst, e);
+                if (f < 400.0)
+                    worst_band = fmax(worst_band, e);
+            }
+            max_shift = fmax(max_shift, 1.0 - fc[0] / fs[0]);
+        }
+        print_message("# sensor mass, N = %d: against the dense model %.2e below 400 Hz, %.2e "
+                      "in all (largest split %.3f %%)\n", N, worst_band, worst,
+                      100.0 * max_shift);
+        assert_true(worst_band <= 1e-9);
+        assert_true(worst <= 1e-7);
+        assert_true(max_shift > 3e-3); /* the effect is there to be missed */
+        ema_mode_set_free(ms);
+    }
+    double worst = 0.0;
+    for (int n = 0; n <= 20; n++) {
+        double c[2], s[2], a[2], b[2], x[2], y[2];
+        assert_int_equal(ema_tire_effect_harmonic(&p, 0, n, c, s, NULL), EMA_OK);
+        assert_int_equal(ema_tire_effect_harmonic(&p, 20000, n, a, b, NULL), EMA_OK);
+        assert_int_equal(ema_tire_effect_harmonic(&p, 40000, n, x, y, NULL), EMA_OK);
+        for (int f = 0; f < 2; f++)
+            worst = fmax(worst, fabs((4.0 * x[f] - a[f]) / 3.0 / c[f] - 1.0));
+    }
+    print_message("# sensor mass, continuous: worst %.2e against FD extrapolated\n", worst);
+    assert_true(worst <= 1e-10);
+}
+
 static void compare_frf(const ema_frf_set *a, const ema_frf_set *b, double rtol)
 {
     assert_int_equal(a->n_frf, b->n_frf);
@@ -643,6 +699,7 @@ int main(void)
         cmocka_unit_test(test_defaults_provenance),
         cmocka_unit_test(test_large_n),
         cmocka_unit_test(test_damping),
+        cmocka_unit_test(test_sensor_mass_exact),
         cmocka_unit_test(test_frf_modal_equals_direct),
         cmocka_unit_test(test_frf_static_limit),
         cmocka_unit_test(test_bad_input),

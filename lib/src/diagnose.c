@@ -10,6 +10,7 @@
 #include "internal.h"
 #include "json_util.h"
 #include "tire_damping_private.h"
+#include "tire_private.h"
 
 #define NB 4 /* identified baseline stiffnesses */
 static const int base_id[NB] = {EMA_TIRE_FIT_EI, EMA_TIRE_FIT_T, EMA_TIRE_FIT_K1,
@@ -68,6 +69,17 @@ static int predict(model_ctx *c, const double *x)
     set_x(c, x);
     double fc[EMA_TIRE_MAX_N + 1][2], fs[EMA_TIRE_MAX_N + 1][2];
     char done[EMA_TIRE_MAX_N + 1] = {0};
+    if (c->p.effect == EMA_TIRE_EFFECT_SENSOR_MASS && c->m > 0) {
+        /* one secular equation for every n: its spectrum is shared */
+        int lo = c->modes[0].n, hi = lo;
+        for (size_t i = 1; i < c->m; i++) {
+            lo = c->modes[i].n < lo ? c->modes[i].n : lo;
+            hi = c->modes[i].n > hi ? c->modes[i].n : hi;
+        }
+        if (ema_tire_effect_harmonics(&c->p, c->n_segments, lo, hi, fc + lo, fs + lo, NULL))
+            return -1;
+        memset(done + lo, 1, (size_t)(hi - lo + 1));
+    }
     for (size_t i = 0; i < c->m; i++) {
         int n = c->modes[i].n, f = c->modes[i].family;
         if (!done[n]) {

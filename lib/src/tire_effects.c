@@ -2,6 +2,7 @@
  * per-harmonic problems (continuous and FD symbols), the general dense finite-difference
  * assembly, and the mode sets of the extended models. Parameters, ranges and the ema-tire-1
  * object of the effects are in tire.c. */
+#include <limits.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -289,8 +290,166 @@ static void mass_weights(int k, int n, int ng, double theta0, double d[2])
     d[1] = l1_cos ? l2 : l1;
 }
 
-ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, int n,
-                                    double f_cos_hz[2], double f_sin_hz[2], ema_error *err)
+/* ---- the sensor mass: a rank-one change of the mass matrix ----
+ * A point mass m_a on the tread at theta = 0 leaves the sin(n theta) members (a node at 0) as they
+ * are and couples every cos member and n = 0 of both families into one even problem. Over the
+ * mass-normalised modes phi_k of the uniform tire (eigenvalues lambda_k, phi_k(0)^2 = r_k) its
+ * eigenvalues mu are the roots of the secular equation
+ *     G(mu) = sum_k r_k / (lambda_k - mu) = 1 / (m_a mu),
+ * G the point receptance at 0. G increases from -inf to +inf between consecutive poles and
+ * 1 / (m_a mu) decreases, so each interval (lambda_{j-1}, lambda_j) holds exactly one root
+ * (interlacing), and the mode that continues lambda_j as m_a grows from 0 is that root. The FD
+ * model's sum is finite (n = 0..N/2) and exact. Above SENSOR_N_POLES harmonics the poles are far
+ * above the band (tread) or have residues that fall as n^-8 (sidewall), and only the first two
+ * terms of their sum in powers of mu are kept, sum r_k / lambda_k (1 + mu / lambda_k) = ([K_n^-1]
+ * + mu [K_n^-1 M K_n^-1])_ww / (ds S): exactly, n by n, up to N/2 (FD) or SENSOR_N_STATIC, then
+ * (continuous) the integral of the static term's asymptotic law. */
+
+#define SENSOR_N_POLES 256
+#define SENSOR_N_STATIC 2048
+
+typedef struct {
+    double lam; /* rad^2/s^2 */
+    double r;   /* phi(0)^2, 1/kg */
+    int n, k;   /* harmonic and its solution index */
+} spole;
+
+typedef struct {
+    spole *pole;
+    size_t count;
+    double g_static; /* static flexibility of the harmonics above the explicit poles, m/N */
+    double g_mass;   /* their next term in mu, sum r_k / lambda_k^2, m/N s^-2 */
+} sensor_spectrum;
+
+/* int_x^inf du / (A u^4 + B u^2), A, B >= 0 (the sum over n > x - 1/2 of the far harmonics'
+ * flexibility, whose k1 k2 / (k1 + k2) is below 1e-5 of the rest there); 0 when A = B = 0 (a
+ * tread without bending stiffness and tension: the sum diverges and is cut at n_end). */
+static double tail_integral(double A, double B, double x)
+{
+    if (!(A > 0.0))
+        return B > 0.0 ? 1.0 / (B * x) : 0.0;
+    double y2 = A * x * x / B; /* (1/B)(1/x - sqrt(A/B) atan(1 / y)), y = x sqrt(A/B) */
+    if (!(B > 0.0) || y2 > 16.0) { /* the series of atan(1/y) / y: no cancellation */
+        double s = 0.0, t = 1.0;
+        for (int k = 1; k <= 12; k++) {
+            t /= -y2;
+            s -= t / (2 * k + 1);
+        }
+        return B > 0.0 ? s / (B * x) : 1.0 / (3.0 * A * x * x * x);
+    }
+    double y = sqrt(y2);
+    return (1.0 - atan(1.0 / y) * y) / (B * x);
+}
+
+/* The even spectrum of p's symmetric model (the effect off: the tread on one sidewall mass,
+ * the 2 x 2 problem of harm_build() in closed form, solution k = 0 the lower) and its far static
+ * flexibility. */
+static ema_status sensor_spectrum_build(const ema_tire_params *p, int N, sensor_spectrum *s,
+                                        ema_error *err)
+{
+    int n_top = N > 0 ? N / 2 : INT_MAX;
+    int n_poles = n_top < SENSOR_N_POLES ? n_top : SENSOR_N_POLES;
+    double R = p->belt_radius_m, EI = p->bending_stiffness_n_m2, T = p->tension_n;
+    double k1 = p->k1_n_per_m2, c = k1 + p->k2_n_per_m2;
+    double mt = p->tread_mass_kg_per_m, ms = p->sidewall_mass_kg_per_m;
+    s->pole = ema_calloc(2 * (size_t)(n_poles + 1), sizeof *s->pole);
+    s->count = 0;
+    s->g_static = s->g_mass = 0.0;
+    if (!s->pole)
+        return ema_fail(err, EMA_ENOMEM, "sensor mass: out of memory");
+    for (int n = 0; n <= n_poles; n++) {
+        double q = sym_q(p, N, n), q2 = q * q;
+        double a = EI * q2 * q2 + T * q2 + k1; /* K = [a, -k1; -k1, c], M = diag(mt, ms) */
+        double tr = a * ms + c * mt, det = a * c - k1 * k1;
+        double disc = sqrt((a * ms - c * mt) * (a * ms - c * mt) + 4.0 * k1 * k1 * mt * ms);
+        double lam[2] = {2.0 * det / (tr + disc), (tr + disc) / (2.0 * mt * ms)};
+        int whole = n == 0 || (N > 0 && 2 * n == N);
+        double dsS = (whole ? 2.0 : 1.0) * M_PI * R; /* phi(0)^2 = W^2 / (ds S) */
+        for (int k = 0; k < 2; k++) {
+            double d1 = c - lam[k] * ms, d2 = a - lam[k] * mt, W2; /* V / W = k1 / d1 = d2 / k1 */
+            if (fabs(d1) >= fabs(d2)) {
+                double v = k1 / d1;
+                W2 = 1.0 / (mt + ms * v * v);
+            } else {
+                double w = k1 / d2;
+                W2 = w * w / (mt * w * w + ms);
+            }
+            s->pole[s->count++] = (spole){lam[k], W2 / dsS, n, k};
+        }
+    }
+    /* sum_k r_k / lambda_k = [K^-1]_ww and sum_k r_k / lambda_k^2 = [K^-1 M K^-1]_ww per
+     * harmonic, K^-1 e_w = (c, k1) / det */
+    int n_end = N > 0 ? n_top : SENSOR_N_STATIC; /* FD: every harmonic */
+    for (int n = n_poles + 1; n <= n_end; n++) {
+        double q = sym_q(p, N, n), q2 = q * q;
+        double det = (EI * q2 * q2 + T * q2 + k1) * c - k1 * k1;
+        int whole = N > 0 && 2 * n == N;
+        double w = 1.0 / ((whole ? 2.0 : 1.0) * M_PI * R);
+        s->g_static += w * c / det;
+        s->g_mass += w * (mt * c * c + ms * k1 * k1) / (det * det);
+    }
+    if (N <= 0) /* the continuous model's harmonics above n_end */
+        s->g_static += tail_integral(EI / (R * R * R * R), T / (R * R), n_end + 0.5) / (M_PI * R);
+    return EMA_OK;
+}
+
+/* pole a is below pole b in the order of the spectrum (ties by n, then k) */
+static int spole_below(const spole *a, const spole *b)
+{
+    if (a->lam != b->lam)
+        return a->lam < b->lam;
+    return a->n != b->n ? a->n < b->n : a->k < b->k;
+}
+
+/* The root of the secular equation that continues pole j. */
+static double sensor_root(const sensor_spectrum *s, size_t j, double ma)
+{
+    const spole *pj = &s->pole[j];
+    double P = pj->lam, r0 = pj->r, lo = 0.0;
+    for (size_t k = 0; k < s->count; k++) /* the next pole below */
+        if (k != j && spole_below(&s->pole[k], pj) && s->pole[k].lam > lo)
+            lo = s->pole[k].lam;
+    double width = P - lo;
+    if (!(r0 > 0.0) || !(width > 0.0))
+        return P; /* a node at 0, or a second pole at the same frequency */
+    /* F(t) = r0 / t + rest(t), rest = sum_{k != j} r_k / (lambda_k - P + t) + g_static
+     * + g_mass mu - 1 / (m_a mu), mu = P - t, t in (0, width): F decreases from +inf to -inf. Each step
+     * solves r0 / t' + rest(t) + rest'(t) (t' - t) = 0 (the pole kept exact), inside the bracket
+     * [a, b] of the sign changes, or bisects. */
+    double a = 0.0, b = width;
+    double t = P * ma * r0 / (1.0 + ma * r0); /* first order */
+    if (!(t > a && t < b))
+        t = 0.5 * (a + b);
+    for (int it = 0; it < 100; it++) {
+        double g = s->g_static + s->g_mass * (P - t) - 1.0 / (ma * (P - t));
+        double g1 = -s->g_mass - 1.0 / (ma * (P - t) * (P - t));
+        for (size_t k = 0; k < s->count; k++) {
+            if (k == j)
+                continue;
+            double inv = 1.0 / (s->pole[k].lam - P + t), ri = s->pole[k].r * inv;
+            g += ri;
+            g1 -= ri * inv;
+        }
+        double F = r0 / t + g;
+        if (F > 0.0)
+            a = t;
+        else if (F < 0.0)
+            b = t;
+        else
+            break;
+        double B = g - g1 * t, disc = B * B - 4.0 * g1 * r0, den = -B + sqrt(fmax(disc, 0.0));
+        double tn = den > 0.0 ? 2.0 * r0 / den : -1.0;
+        if (!(tn > a && tn < b))
+            tn = 0.5 * (a + b);
+        int done = fabs(tn - t) <= 1e-14 * P || b - a <= 1e-14 * P; /* mu to 1e-14 */
+        t = tn;
+        if (done)
+            break;
+    }
+    return P - t;
+}
+
+static ema_status harmonic_check(const ema_tire_params *p, int n_segments, int n, ema_error *err)
 {
     ema_status st = ema_tire_params_check(p, err);
     if (st)
@@ -299,6 +458,14 @@ ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, in
                                                            n > n_segments / 2)))
         return ema_fail(err, EMA_EINVAL, "wavenumber n = %d: expected 0..%d", n,
                         n_segments > 0 ? n_segments / 2 : EMA_TIRE_MAX_N);
+    return EMA_OK;
+}
+
+/* ema_tire_effect_harmonic() of a checked n; s: the sensor mass's spectrum (NULL otherwise) */
+static ema_status harmonic_one(const ema_tire_params *p, int n_segments, int n,
+                               const sensor_spectrum *s, double f_cos_hz[2], double f_sin_hz[2],
+                               ema_error *err)
+{
     layout L;
     get_layout(p, n_segments > 0 ? n_segments : 2 * EMA_TIRE_MAX_N + 2, &L);
     harm h;
@@ -310,15 +477,21 @@ ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, in
         int k = pick_family(&h, phi, f);
         if (k < 0)
             return ema_fail(err, EMA_EINVAL, "wavenumber %d: no %s mode", n, family_names[f]);
-        double l = lam[k], W = phi[h.iw + k * d], Vc = phi[h.ic + k * d];
+        double l = lam[k], W = phi[h.iw + k * d];
         double dc = 0.0, dsn = 0.0;
         int whole = n == 0 || (n_segments > 0 && 2 * n == n_segments);
-        if (p->effect == EMA_TIRE_EFFECT_SENSOR_MASS) {
-            /* physical phi(0)^2 = W^2 / (ds S), ds S = pi R (2 pi R for n = 0, N/2) */
-            double dsS = (whole ? 2.0 : 1.0) * M_PI * p->belt_radius_m;
-            dc = p->sensor_mass_kg * W * W / dsS;
-            (void)Vc;
-        } else if (p->effect == EMA_TIRE_EFFECT_NONUNIFORMITY) {
+        if (s) { /* exact: the root of the secular equation that continues this pole */
+            size_t j = 0;
+            while (j < s->count && !(s->pole[j].n == n && s->pole[j].k == k))
+                j++;
+            if (j == s->count)
+                return ema_fail(err, EMA_EINTERNAL, "sensor mass: wavenumber %d: pole not found",
+                                n);
+            f_cos_hz[f] = l_hz(sensor_root(s, j, p->sensor_mass_kg));
+            f_sin_hz[f] = whole ? f_cos_hz[f] : l_hz(l);
+            continue;
+        }
+        if (p->effect == EMA_TIRE_EFFECT_NONUNIFORMITY) {
             int k2 = p->nonuniformity_order;
             int ng = n_segments > 0 ? n_segments : 4 * (k2 + 2 * n) + 8;
             double a = p->nonuniformity_amplitude * p->tread_mass_kg_per_m * W * W, d[2];
@@ -330,6 +503,39 @@ ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, in
         f_sin_hz[f] = l_hz(l / (1.0 + (whole ? dc : dsn)));
     }
     return EMA_OK;
+}
+
+ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, int n,
+                                    double f_cos_hz[2], double f_sin_hz[2], ema_error *err)
+{
+    return ema_tire_effect_harmonics(p, n_segments, n, n, (double(*)[2])f_cos_hz,
+                                     (double(*)[2])f_sin_hz, err);
+}
+
+ema_status ema_tire_effect_harmonics(const ema_tire_params *p, int n_segments, int n_lo,
+                                     int n_hi, double (*f_cos_hz)[2], double (*f_sin_hz)[2],
+                                     ema_error *err)
+{
+    if (n_lo > n_hi)
+        return ema_fail(err, EMA_EINVAL, "wavenumbers %d..%d: expected an ascending range", n_lo,
+                        n_hi);
+    for (int n = n_lo; n <= n_hi; n += n_hi > n_lo ? n_hi - n_lo : 1) {
+        ema_status st = harmonic_check(p, n_segments, n, err);
+        if (st)
+            return st;
+    }
+    sensor_spectrum s = {0}, *sp = NULL;
+    if (p->effect == EMA_TIRE_EFFECT_SENSOR_MASS) {
+        ema_status st = sensor_spectrum_build(p, n_segments, &s, err);
+        if (st)
+            return st;
+        sp = &s;
+    }
+    ema_status st = EMA_OK;
+    for (int n = n_lo; n <= n_hi && !st; n++)
+        st = harmonic_one(p, n_segments, n, sp, f_cos_hz[n - n_lo], f_sin_hz[n - n_lo], err);
+    free(s.pole);
+    return st;
 }
 
 /* ---- dense assembly ---- */

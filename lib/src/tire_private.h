@@ -21,4 +21,11 @@
 ema_status ema_tire_mode_set_new(int n_segments, int rim, size_t n_modes, ema_mode_set **out,
                                  ema_error *err);
 
+/* ema_tire_effect_harmonic() of every n = n_lo..n_hi (both valid for it, n_lo <= n_hi) at
+ * once: f_cos_hz[n - n_lo][f], f_sin_hz[n - n_lo][f] (n_hi - n_lo + 1 rows each). The sensor
+ * mass's secular equation shares one spectrum between them. */
+ema_status ema_tire_effect_harmonics(const ema_tire_params *p, int n_segments, int n_lo,
+                                     int n_hi, double (*f_cos_hz)[2], double (*f_sin_hz)[2],
+                                     ema_error *err);
+
 #endif

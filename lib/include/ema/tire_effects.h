@@ -74,10 +74,14 @@ EMA_API ema_status ema_tire_effect_assemble(const ema_tire_params *p, int n_segm
  * the cos(n theta) and sin(n theta) members (theta from the sensor position at 0 degrees),
  * f = 0 same-direction, 1 opposite-direction. n_segments = 0: continuous model; else the FD
  * model's harmonic symbols. Symmetric effects: exact per-harmonic problem, both members equal.
- * nonuniformity and sensor-mass: the Rayleigh quotient of the symmetric model's shapes with the
- * added mass, lambda / (1 + phi^T dM phi), accurate to first order in the added mass.
+ * nonuniformity: the Rayleigh quotient of the symmetric model's shapes with the added mass,
+ * lambda / (1 + phi^T dM phi), accurate to first order in the added mass. sensor-mass: exact,
+ * the cos member the root of the point mass's secular equation over every harmonic of both
+ * families (docs/tire-model.md, "Split doublets"), the sin member (a node at 0) the symmetric
+ * model's.
  * A family's mode is the lowest of its sign of (tread x sidewall point) whose kinetic energy is
- * at least half tread and sidewall radial motion. Returns EMA_OK, EMA_EINVAL (parameters, n). */
+ * at least half tread and sidewall radial motion. Returns EMA_OK, EMA_EINVAL (parameters, n),
+ * EMA_ENOMEM (sensor-mass). */
 EMA_API ema_status ema_tire_effect_harmonic(const ema_tire_params *p, int n_segments, int n,
                                             double f_cos_hz[2], double f_sin_hz[2],
                                             ema_error *err);
