@@ -9,20 +9,23 @@
 #   0.40), without circumferential sidewall coupling (baseline) or with it (G_s = 4.6e4 N),
 #   2-4 % non-proportional damping, float WAV, no processing block, several seeds and SNRs;
 # - `ema simulate` with the same masses on 1020 segments (510 for the non-symmetric
-#   nonuniformity, which takes the dense path), 35-55 dB, one hit per point, simulate's
-#   processing block without its exponential window (its band, 20-320 Hz, kept: the extensions'
-#   other modes, such as the sidewall chain's internal ones, lie above it and belong to neither
-#   family), each of the other effects (the distributed sidewall mass on a
-#   heavy sidewall, m_s = 25 kg/m: on the lighter one a lumped mass of half the weight stands in
-#   for it within 0.1 %, docs/diagnosis.md).
+#   nonuniformity and sensor mass, which take the dense path), 35-55 dB, one hit per point,
+#   simulate's processing block without its exponential window (its band, 20-320 Hz, kept: the
+#   extensions' other modes, such as the sidewall chain's internal ones, lie above it and belong
+#   to neither family), each of the other effects (the distributed sidewall mass on a heavy
+#   sidewall, m_s = 25 kg/m: on the lighter one a lumped mass of half the weight stands in for it
+#   within 0.1 %, docs/diagnosis.md).
 # Every campaign has 34 tread points: same-direction n = 12..34 alias onto one another near the
 # sidewall resonance, and the diagnosis must not take their bias for an effect.
 # Checks: the baseline campaigns keep the baseline (no false positive) with the baseline's
 # parameters within 3 standard errors of the truth; each hidden effect is named, with its
 # parameter and m_s within 3 standard errors, and a truth inside the named candidate's family
-# fits to <= 0.3 % RMS. The sensor mass is left out: a 0.5 kg point mass couples the harmonics
-# that the per-wavenumber identification separates, and its first-order model misses the dense
-# model's shifts (docs/diagnosis.md, "Known limits").
+# fits to <= 0.3 % RMS. The sensor mass (0.6 kg at 0 degrees, where the accelerometers are) is
+# checked for less: its candidate is exact (the secular equation of the point mass), but the mass
+# couples every harmonic, and the per-wavenumber identification, which assumes each mode lives in
+# one harmonic, returns some of its modes 0.05-0.8 % off (docs/diagnosis.md, "Known limits"); so
+# sensor-mass must rank first with its mass and m_s within 3 standard errors and fit to <= 0.3 %
+# RMS, but need not be decisive, and nothing else may be named.
 set -u
 . "$(dirname "$0")/tap.sh"
 gen=${EMA_RINGGEN:?EMA_RINGGEN must name the ringgen binary}
@@ -47,9 +50,18 @@ for c in d["candidates"]:
         print("  %-26s dAICc %+8.1f cv %.3f %% shift %.1f sigma %s" % (
             c["name"], c["delta_aicc"], c["cv_rms_error_pct"], c["max_shift_sigma"],
             " ".join("%s=%.4g" % kv for kv in c["params"].items() if kv[0] not in ("m_t",))))
+ranked = len(sys.argv) > 6 and sys.argv[6] == "ranked"
 ok = d["best"] == want
 if not ok:
     print("named %s, hidden %s" % (d["best"], want))
+if ranked and d["best"] in (want, "baseline"):
+    # not decisive yet: the hidden effect must still rank first (the lowest AICc, below the
+    # baseline's), and no other effect may be named
+    fit = [c for c in d["candidates"] if c["name"] != "baseline" and c["fitted"]]
+    first = min(fit, key=lambda c: c["delta_aicc"])
+    ok = first["name"] == want and first["delta_aicc"] < 0
+    print("ranked first: %s (dAICc %+.1f; decisive below %+.0f)" % (
+        first["name"], first["delta_aicc"], d["decision_threshold"]["delta_aicc_max"]))
 c = cand[want]
 print("%s: rms %.3f %%, max %.3f %%" % (want, c["rms_error_pct"], c["max_error_pct"]))
 if c["rms_error_pct"] > 0.3:
@@ -85,11 +97,12 @@ chain() {
             --campaign "$1/camp/campaign.json" -o "$1/diag.json" --md "$1/diag.md" -q
 }
 
-# report NAME WANT KEY VALUE DIR T0
+# report NAME WANT KEY VALUE DIR T0 [ranked]
 report() {
-    local name=$1 want=$2 key=$3 value=$4 d=$5 t0=$6 what
+    local name=$1 want=$2 key=$3 value=$4 d=$5 t0=$6 ranked=${7:-} what
     what="$name: diagnosis names $want$( [ "$want" = baseline ] || echo ", $key") within 3 standard errors, rms <= 0.3 %"
-    if check_diagnosis "$d/diag.json" "$want" "$key" "$value" "$d/truth.json" >"$d/check" 2>&1; then
+    [ -z "$ranked" ] || what="$name: $want ranks first (named or not, nothing else named), $key within 3 standard errors, rms <= 0.3 %"
+    if check_diagnosis "$d/diag.json" "$want" "$key" "$value" "$d/truth.json" $ranked >"$d/check" 2>&1; then
         ok "$what"
     else
         not_ok "$what"
@@ -117,9 +130,10 @@ PY
     report "$name" "$want" sidewall_shear_n 4.6e4 "$d" "$t0"
 }
 
-# simulate_case NAME EFFECT_JSON WANT VALUE SEGMENTS SEED SNR [M_S]
+# simulate_case NAME EFFECT_JSON WANT VALUE SEGMENTS SEED SNR [M_S [ranked]]
 simulate_case() {
-    local name=$1 effect=$2 want=$3 value=$4 seg=$5 seed=$6 snr=$7 ms=${8:-$MS} d="$WORK/$1" t0=$SECONDS
+    local name=$1 effect=$2 want=$3 value=$4 seg=$5 seed=$6 snr=$7 ms=${8:-$MS} ranked=${9:-}
+    local d="$WORK/$1" t0=$SECONDS
     if [ -n "${CASES:-}" ] && [[ ",$CASES," != *",$name,"* ]]; then return; fi
     mkdir -p "$d"
     if ! { $EMA tire params --default -o "$d/default.json" &&
@@ -144,7 +158,7 @@ PY
         not_ok "$name: chain simulate -> frf -> modes -> diagnose" "$(tail -3 "$d/log")"
         return
     fi
-    report "$name" "$want" "its parameter" "$value" "$d" "$t0"
+    report "$name" "$want" "its parameter" "$value" "$d" "$t0" $ranked
 }
 
 # baseline campaigns of the continuous tire: no false positive
@@ -169,4 +183,8 @@ simulate_case tangential-stiffness \
 simulate_case nonuniformity \
     '{"name": "nonuniformity", "nonuniformity_amplitude": 0.1, "nonuniformity_angle_deg": 30}' \
     nonuniformity 0.1 510 3 45
+# the sensor mass: ranked first, with its mass, but not decisive through `ema modes --wavenumber`
+# (see the header)
+simulate_case sensor-mass '{"name": "sensor-mass", "sensor_mass_kg": 0.6}' \
+    sensor-mass 0.6 510 3 45 $MS ranked
 finish
