@@ -121,6 +121,17 @@ static void white_noise_has_roughness_one(void **state)
         assert_int_equal(e[i].verdict, EMA_FRF_LIVE);
         assert_true(e[i].roughness < 0.05);
     }
+    /* the configured limit is the one applied: above white noise's roughness of 1, the noise
+     * passes; below the smooth FRFs' roughness, they do not */
+    ema_screen_config c = ema_screen_config_default();
+    c.max_roughness = 1.5;
+    assert_int_equal(ema_screen_frfs(s, NULL, &c, e, NULL), EMA_OK);
+    for (size_t i = 0; i < nf; i++)
+        assert_int_equal(e[i].verdict, EMA_FRF_LIVE);
+    c.max_roughness = 0.5 * fmin(e[4].roughness, e[5].roughness);
+    assert_int_equal(ema_screen_frfs(s, NULL, &c, e, NULL), EMA_OK);
+    for (size_t i = 0; i < nf; i++)
+        assert_int_equal(e[i].verdict, EMA_FRF_NOISE);
     ema_frf_set_free(s);
 }
 
