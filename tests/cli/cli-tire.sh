@@ -17,6 +17,12 @@ json.dump(p, open(sys.argv[2], "w"), indent=1)
 EOF
 check "ema tire params --params re-writes a file as read" sh -c \
     "$EMA tire params --params '$WORK/p.json' -o '$WORK/p2.json' && $EMA tire params --params '$WORK/p2.json' -o '$WORK/p3.json' && cmp -s '$WORK/p2.json' '$WORK/p3.json'"
+check "ema tire params --params keeps the file's values (not the defaults)" python3 -c '
+import json, sys
+p, q = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+ks = ("bending_stiffness_n_m2", "tension_n", "k1_n_per_m2", "k2_n_per_m2", "tread_mass_kg_per_m")
+sys.exit(0 if all(abs(q[k] - p[k]) <= 1e-12 * abs(p[k]) for k in ks) else 1)
+' "$WORK/p.json" "$WORK/p2.json"
 
 # modes_check MODES.json N: every mode's frequency is the closed form of its family and n
 # (N = 0: continuous, kappa = n / R; else the FD symbol (2 sin(pi n / N) / ds)^2), its damping
