@@ -5,11 +5,11 @@
 #
 # 1. Pairs: each of the 18 families the paper measured (same-direction n = 1..8,
 #    opposite-direction n = 1..10) must be found: an identified mode within 0.1 % of the model's
-#    frequency (ema tire predict, the simulated model: N = 102) that the pairing of `ema mac`
+#    frequency (ema tire predict, the simulated model: N = 1020) that the pairing of `ema mac`
 #    (Hungarian, doublet subspaces) pairs with the model's doublet, with MAC > 0.9. Opposite
 #    n = 0..4 lie within 4 Hz (0.1-1 % apart) at 2-2.5 % damping: only the wavenumber split
 #    separates them (docs/modal.md).
-# 2. The paper's observation on the model's own shapes (tread and sidewall at all 102 segments):
+# 2. The paper's observation on the model's own shapes (tread and sidewall at all 1020 segments):
 #    with tread (and rim) DOFs only, same- and opposite-direction n share the pattern cos(n theta)
 #    and MAC = 1; with the sidewall DOFs too, MAC = (1 + r1 r2)^2 / ((1 + r1^2)(1 + r2^2)) with
 #    r = V/W the sidewall-to-tread ratios of the two roots of the 2x2 problem of harmonic n,
@@ -41,8 +41,8 @@ tap_from() {
 check "FRFs of the virtual GL073A test" run_ema 0 frf "$S/campaign.json" -o "$W/frf.uff" -q
 check "modes per wavenumber (pLSCF)" run_ema 0 modes "$W/frf.uff" --campaign "$S/campaign.json" --wavenumber \
     -o "$W/id.json" -q
-check "model modes (N = 102, n <= 12)" run_ema 0 tire predict --params "$S/params.json" \
-    --n-segments 102 --max-n 12 -o "$W/model.json" -q
+check "model modes (N = 1020, n <= 12)" run_ema 0 tire predict --params "$S/params.json" \
+    --n-segments 1020 --max-n 12 -o "$W/model.json" -q
 check "cross-MAC identified vs model" run_ema 0 mac "$W/id.json" "$W/model.json" \
     -o "$W/mac.csv" --pairs "$W/pairs.csv" -q
 check "AutoMAC of the model, all DOFs" run_ema 0 mac "$W/model.json" -o "$W/auto-all.csv" -q
@@ -101,7 +101,7 @@ for fam, ns in (("same-direction", range(1, 9)), ("opposite-direction", range(1,
 print("#|%d of the 18 measured families found: %s" % (len(found), ", ".join(found)))
 
 # closed form: sidewall/tread ratio V/W of both roots of the FD model's harmonic n
-def ratios(n, N=102):
+def ratios(n, N=1020):
     R = params["geometry"]["belt_radius_m"]
     ds = 2 * math.pi * R / N
     q2 = (2 * math.sin(math.pi * n / N) / ds) ** 2
