@@ -63,8 +63,8 @@ typedef struct ema_tire_mode_energy {
 /* Strain energy of the mode of family (EMA_TIRE_FAMILY_SAME / _OPPOSITE) and wavenumber n of p's
  * model: n_segments = 0 the continuous model, else the finite-difference symbols of N segments
  * (0 <= n <= N/2). Nonuniformity and sensor-mass use the shapes of their symmetric model (the
- * effect off), as their per-harmonic frequencies do (ema_tire_effect_harmonic): the split is
- * then off by the order of the added mass ratio.
+ * effect off): the energies are then off by the order of the added mass ratio (the sensor mass's
+ * frequencies themselves are exact, ema_tire_effect_harmonic, its shapes are not).
  * Returns EMA_OK, EMA_EINVAL (p out of range, family, n, n_segments; the closed form asked for an
  * effect it does not cover), EMA_EINTERNAL (the terms do not add up to omega^2 within 1e-6: a
  * stiffness of the model that this function does not know). */
