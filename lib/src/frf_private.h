@@ -33,6 +33,13 @@ void ema_recbuf_free(ema_recbuf *b);
  * machine. No effect on the contents; nothing happens where the call is not available. */
 void ema_prefault(void *p, size_t bytes);
 
+/* bytes of uninitialised memory (free() releases it) for large arrays that are filled once: from
+ * 2 MiB on, aligned to 2 MiB, its whole 2 MiB pages offered to the kernel as huge pages, and
+ * prefaulted (ema_prefault), so that a fresh block costs one fault per 2 MiB instead of one per
+ * 4 KiB page (much more than the writes themselves in a virtual machine). NULL when out of
+ * memory. */
+void *ema_alloc_big(size_t bytes);
+
 /* ema_hits_find on channel samples x[k * stride], k < n, times scale (to newtons). */
 ema_status ema_hits_find_strided(const double *x, size_t stride, double scale, size_t n,
                                  double fs_hz, const ema_processing *p, ema_hit *hits, size_t cap,

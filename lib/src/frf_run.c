@@ -1066,12 +1066,19 @@ static size_t provisional_lines(const run_ctx *x, worker_ws *w)
 /* The sums of every excitation node, for x->nl lines (the first recording of a node sets them). */
 static ema_status alloc_sums(run_ctx *x, ema_error *err)
 {
-    ema_status st = ema_frf_set_alloc(&x->acc, x->nl, x->n_groups * x->nr, 1, err);
+    ema_status st = ema_frf_set_alloc(&x->acc, x->nl, x->n_groups * x->nr, 0, err);
     if (st)
         return st;
+    /* the arrays of the output set, written by the first recording of each node before they are
+     * read (merge_recording), in huge pages where the system has them */
     size_t n = x->nl * x->n_groups * x->nr;
-    ema_prefault(x->acc->h, n * sizeof *x->acc->h);
-    ema_prefault(x->acc->coherence, n * sizeof *x->acc->coherence);
+    if (n > SIZE_MAX / sizeof *x->acc->h)
+        return ema_fail(err, EMA_ENOMEM, "out of memory");
+    free(x->acc->h);
+    x->acc->h = ema_alloc_big(n * sizeof *x->acc->h);
+    x->acc->coherence = ema_alloc_big(n * sizeof *x->acc->coherence);
+    if (!x->acc->h || !x->acc->coherence)
+        return ema_fail(err, EMA_ENOMEM, "out of memory");
     x->node = ema_calloc(x->n_groups, sizeof *x->node);
     if (!x->node)
         return ema_fail(err, EMA_ENOMEM, "out of memory");

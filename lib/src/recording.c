@@ -37,6 +37,31 @@ void ema_prefault(void *p, size_t bytes)
 #endif
 }
 
+/* Large blocks are aligned to this (the size of a transparent huge page on x86-64 and arm64). */
+#define BIG_ALIGN ((size_t)2 << 20)
+
+void *ema_alloc_big(size_t bytes)
+{
+    if (bytes < BIG_ALIGN / 2) {
+        void *p = malloc(bytes ? bytes : 1);
+        if (p)
+            ema_prefault(p, bytes);
+        return p;
+    }
+    /* whole huge pages: at most one more than the block needs */
+    if (bytes > SIZE_MAX - BIG_ALIGN)
+        return NULL;
+    size_t whole = (bytes + BIG_ALIGN - 1) & ~(BIG_ALIGN - 1);
+    void *p = NULL;
+    if (posix_memalign(&p, BIG_ALIGN, whole) != 0)
+        return NULL;
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    (void)madvise(p, whole, MADV_HUGEPAGE);
+#endif
+    ema_prefault(p, whole);
+    return p;
+}
+
 /* Any non-finite value among v[0..n)? Exponent bits all ones: (u & E) + 2^52 carries into the
  * sign bit exactly then. Four independent accumulators, integer operations only. */
 static int any_nonfinite(const double *v, size_t n)
@@ -93,12 +118,13 @@ static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, 
             cap = declared;
         if (cap > max_frames)
             cap = max_frames;
-        double *t = realloc(b->data, cap * nch * sizeof *t);
-        if (!t)
+        /* nothing to keep: a fresh block (see ema_alloc_big) */
+        free(b->data);
+        b->cap = 0;
+        b->data = ema_alloc_big(cap * nch * sizeof *b->data);
+        if (!b->data)
             return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
-        b->data = t;
         b->cap = cap * nch;
-        ema_prefault(b->data, b->cap * sizeof *b->data);
     }
     if (cap > max_frames)
         cap = max_frames;
