@@ -11,6 +11,7 @@
 #include "ema/recording.h"
 #include "ema/uff.h"
 #include "ema/window.h"
+#include "frf_private.h"
 
 /* Exact displacement and velocity of a unit-mass mode (omega_n, zeta) driven by the smooth pulse
  * f(t) = F0 sin^4(pi t / T) on [0, T] (a real analyser's anti-alias filter is not needed: the
@@ -1200,6 +1201,91 @@ static int setup_campaigns(void **state)
     return ema_test_tmpdir(tmpdir, sizeof tmpdir) ? 0 : -1;
 }
 
+/* The largest magnitude of a strided channel, its ties and the scaled copy (the per-hit pass of
+ * the campaign run) against a plain loop over the samples, to the bit: quantised data (many ties,
+ * negative zeros, the largest magnitude several times in different pieces, or first reached late),
+ * every stride from 1 to 5, lengths around the piece and vector sizes, folded whole and in random
+ * pieces, with and without the window factor; the vector and the scalar versions alike. */
+static void extreme_fold_matches_a_sample_loop(void **state)
+{
+    (void)state;
+    uint64_t rng = 0x9E3779B97F4A7C15ULL;
+    enum { NMAX = 1400, STMAX = 5 };
+    double *x = malloc(NMAX * STMAX * sizeof *x), *w = malloc(NMAX * sizeof *w);
+    double *t = malloc(NMAX * sizeof *t), *tr = malloc(NMAX * sizeof *tr);
+    assert_non_null(x);
+    assert_non_null(w);
+    assert_non_null(t);
+    assert_non_null(tr);
+    size_t cases = 0;
+    for (int it = 0; it < 3000; it++) {
+        size_t n = it < 40 ? (size_t)it : (size_t)(ema_test_rand(&rng) * NMAX);
+        size_t st = 1 + (size_t)(ema_test_rand(&rng) * STMAX);
+        int kind = it % 4;
+        for (size_t i = 0; i < n * st; i++) {
+            double u = ema_test_rand(&rng) * 2 - 1;
+            /* 0: few levels (ties everywhere), 1: continuous, 2: rising, 3: zeros and -0 */
+            x[i] = kind == 0 ? floor(u * 4) / 4
+                   : kind == 1 ? u * 1e3
+                   : kind == 2 ? u * (double)i
+                               : (u < 0 ? -0.0 : 0.0) + (ema_test_rand(&rng) < 0.01 ? u : 0.0);
+        }
+        for (size_t i = 0; i < n; i++)
+            w[i] = ema_test_rand(&rng);
+        double m = kind == 3 ? 0.0 : ema_test_rand(&rng) - 0.5, sc = 3.0 * ema_test_rand(&rng) - 1;
+        /* the plain loop */
+        double xmax = 0, peak = 0;
+        size_t ties = 0;
+        for (size_t i = 0; i < n; i++) {
+            double a = fabs(x[i * st]);
+            if (a > xmax)
+                xmax = a, ties = 0;
+            ties += a == xmax;
+        }
+        for (int use_w = 0; use_w < 2; use_w++) {
+            peak = 0;
+            for (size_t i = 0; i < n; i++) {
+                tr[i] = use_w ? (x[i * st] - m) * sc * w[i] : (x[i * st] - m) * sc;
+                peak = fabs(tr[i]) > peak ? fabs(tr[i]) : peak;
+            }
+            for (int vec = 0; vec < 2; vec++)
+                for (int pieces = 0; pieces < 2; pieces++) {
+                    ema_extreme e = {0, 0}, ec = {0, 0};
+                    double pk = 0, got = 0, gotc = 0;
+                    memset(t, 0xff, NMAX * sizeof *t);
+                    for (size_t i = 0; i < n;) {
+                        size_t len = pieces ? 1 + (size_t)(ema_test_rand(&rng) * 600) : n;
+                        if (len > n - i)
+                            len = n - i;
+                        const double *wi = use_w ? w + i : NULL;
+                        double a = vec ? ema_extreme_fold(&e, x + i * st, st, len)
+                                       : ema_extreme_fold_scalar(&e, x + i * st, st, len);
+                        double b = vec ? ema_extreme_fold_copy(&ec, x + i * st, st, len, m, sc,
+                                                               wi, t + i, &pk)
+                                       : ema_extreme_fold_copy_scalar(&ec, x + i * st, st, len,
+                                                                      m, sc, wi, t + i, &pk);
+                        got = a > got ? a : got;
+                        gotc = b > gotc ? b : gotc;
+                        i += len;
+                    }
+                    cases++;
+                    if (e.xmax != xmax || e.ties != ties || ec.xmax != xmax || ec.ties != ties ||
+                        got != xmax || gotc != xmax || pk != peak ||
+                        memcmp(t, tr, n * sizeof *t) != 0)
+                        fail_msg("n %zu stride %zu kind %d w %d vector %d pieces %d: largest %g "
+                                 "(%zu ties), copied %g (%zu), peak %g; expected %g (%zu), %g",
+                                 n, st, kind, use_w, vec, pieces, e.xmax, e.ties, ec.xmax,
+                                 ec.ties, pk, xmax, ties, peak);
+                }
+        }
+    }
+    print_message("# %zu spans folded, each as a plain loop gives it\n", cases);
+    free(x);
+    free(w);
+    free(t);
+    free(tr);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1219,6 +1305,7 @@ int main(void)
         cmocka_unit_test(double_hit_found_at_any_force_scale),
         cmocka_unit_test(band_from_pulses_of_several_lengths),
         cmocka_unit_test(ringgen_campaign_without_processing),
+        cmocka_unit_test(extreme_fold_matches_a_sample_loop),
     };
     return cmocka_run_group_tests(tests, setup_campaigns, NULL);
 }

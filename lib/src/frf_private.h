@@ -40,6 +40,29 @@ void ema_prefault(void *p, size_t bytes);
  * memory. */
 void *ema_alloc_big(size_t bytes);
 
+/* The largest magnitude of a channel over a span and how many samples have exactly it. */
+typedef struct ema_extreme {
+    double xmax;
+    size_t ties;
+} ema_extreme;
+
+/* Fold the magnitudes |x[i * st]|, i < n, into e (start from {0, 0}; a span may be folded in
+ * consecutive pieces, in order or not: the result is the same). Returns the largest of these n
+ * magnitudes (0 for n = 0). Vectorised where SSE2 is available; exact either way. */
+double ema_extreme_fold(ema_extreme *e, const double *x, size_t st, size_t n);
+
+/* ema_extreme_fold of a channel that is copied at the same time: t[i] = ((x[i * st] - m) * s) *
+ * w[i] (w NULL: without the last factor), i < n, and *peak raised to the largest |t[i]|. */
+double ema_extreme_fold_copy(ema_extreme *e, const double *x, size_t st, size_t n, double m,
+                             double s, const double *w, double *t, double *peak);
+
+/* The same two without vector instructions, one sample at a time (for the tests: both must give
+ * the same results to the bit). */
+double ema_extreme_fold_scalar(ema_extreme *e, const double *x, size_t st, size_t n);
+double ema_extreme_fold_copy_scalar(ema_extreme *e, const double *x, size_t st, size_t n,
+                                    double m, double s, const double *w, double *t,
+                                    double *peak);
+
 /* ema_hits_find on channel samples x[k * stride], k < n, times scale (to newtons). */
 ema_status ema_hits_find_strided(const double *x, size_t stride, double scale, size_t n,
                                  double fs_hz, const ema_processing *p, ema_hit *hits, size_t cap,

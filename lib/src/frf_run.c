@@ -223,15 +223,9 @@ static size_t tail_frames(size_t L)
 /* Where the recorded part of a block ends early (the rest is zeros). */
 typedef enum { CUT_NONE = 0, CUT_END, CUT_NEXT } cut_kind;
 
-/* Largest raw magnitude of a channel over a block and how many samples have exactly it. */
-typedef struct {
-    double xmax;
-    size_t ties;
-} extreme;
-
 /* The overload check of one channel (as ema_hit_check_span): full scale, or three or more samples
  * at exactly the largest magnitude above 256 LSB. The frame is looked up only for the message. */
-static int overload(ema_hit *hit, const extreme *e, const double *x, size_t st, size_t span,
+static int overload(ema_hit *hit, const ema_extreme *e, const double *x, size_t st, size_t span,
                     size_t c, int bits, double fs)
 {
     double full = bits > 0 ? 1.0 - 2.0 * ldexp(1.0, -(bits - 1)) : INFINITY;
@@ -289,51 +283,6 @@ typedef struct {
     size_t group;          /* the excitation node's index */
 } block_info;
 
-/* One channel's block: t[k] = (q[(k - lz) st] - m) s (we[k]), k in [lz, end); the largest raw
- * magnitude with how many samples have exactly it, and the largest |t[k]|. Two frames per turn,
- * each with its own extremes, merged at the end. */
-static void copy_channel(const double *restrict q, size_t st, double *restrict t, size_t lz,
-                         size_t end, double m, double s, const double *restrict we,
-                         double *xmax_out, size_t *ties_out, double *peak_out)
-{
-    double x0 = 0, x1 = 0, p0 = 0, p1 = 0;
-    size_t n0 = 0, n1 = 0, k = lz;
-    for (; k + 2 <= end; k += 2, q += 2 * st) {
-        double r0 = q[0], r1 = q[st], a0 = fabs(r0), a1 = fabs(r1);
-        if (a0 >= x0) {
-            n0 = a0 > x0 ? 1 : n0 + 1;
-            x0 = a0;
-        }
-        if (a1 >= x1) {
-            n1 = a1 > x1 ? 1 : n1 + 1;
-            x1 = a1;
-        }
-        double v0 = (r0 - m) * s, v1 = (r1 - m) * s;
-        if (we)
-            v0 *= we[k], v1 *= we[k + 1];
-        t[k] = v0;
-        t[k + 1] = v1;
-        double b0 = fabs(v0), b1 = fabs(v1);
-        p0 = b0 > p0 ? b0 : p0;
-        p1 = b1 > p1 ? b1 : p1;
-    }
-    if (k < end) {
-        double r0 = q[0], a0 = fabs(r0), v0 = (r0 - m) * s;
-        if (a0 >= x0) {
-            n0 = a0 > x0 ? 1 : n0 + 1;
-            x0 = a0;
-        }
-        if (we)
-            v0 *= we[k];
-        t[k] = v0;
-        double b0 = fabs(v0);
-        p0 = b0 > p0 ? b0 : p0;
-    }
-    *xmax_out = x0 > x1 ? x0 : x1;
-    *ties_out = x0 > x1 ? n0 : x1 > x0 ? n1 : n0 + n1;
-    *peak_out = p0 > p1 ? p0 : p1;
-}
-
 /* One hit: every channel's block made in one pass (offsets removed, scaled, windowed) that also
  * gathers what the checks need (largest raw magnitude and its ties, the peak, the tail); then the
  * checks in the order of ema_hit_check_block and the spectral checks; if accepted, one FFT per
@@ -346,29 +295,24 @@ static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, con
     const ema_processing *p = x->p;
     if (npre > span)
         npre = span;
-    extreme ex[1024];
+    ema_extreme ex[1024];
     double peak_resp[1024], tail_rms[1024];
     /* force: the frames the force window leaves non-zero, then magnitude and double hit */
     const double *f = d + b0 * nch + x->force_col;
     size_t dbl = 0; /* 1 + frame of the first sample past the pulse above the double-hit level */
     force_block(x, w, hit, d, span);
     {
-        size_t pe = hit->pulse_end - b0;
-        double lim = p->double_hit_level * fabs(f[(hit->peak - b0) * nch]), xmax = 0;
-        size_t ties = 0;
-        /* one pass: the largest magnitude with its ties, and the first sample past the pulse
-         * above the double-hit level */
-        const double *q = f;
-        for (size_t k = 0; k < span; k++, q += nch) {
-            double a = fabs(*q);
-            if (a >= xmax) {
-                ties = a > xmax ? 1 : ties + 1;
-                xmax = a;
-            }
-            if (a > lim && !dbl && k >= pe)
-                dbl = k + 1;
-        }
-        ex[x->force_col] = (extreme){xmax, ties};
+        size_t pe = hit->pulse_end - b0 < span ? hit->pulse_end - b0 : span;
+        double lim = p->double_hit_level * fabs(f[(hit->peak - b0) * nch]);
+        ema_extreme e = {0, 0};
+        /* the largest magnitude with its ties, up to the pulse's end and after it; a sample
+         * past the pulse above the double-hit level is looked for only when there is one */
+        ema_extreme_fold(&e, f, nch, pe);
+        if (ema_extreme_fold(&e, f + pe * nch, nch, span - pe) > lim)
+            for (size_t k = pe; k < span && !dbl; k++)
+                if (fabs(f[k * nch]) > lim)
+                    dbl = k + 1;
+        ex[x->force_col] = e;
     }
     /* responses: block, raw extreme, windowed peak and tail */
     size_t tail = tail_frames(L), t0 = end > tail ? end - tail : 0;
@@ -378,15 +322,15 @@ static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, con
         double m = offset_of(r, nch, npre), s = x->resp_factor[j];
         double *restrict t = w->tb[1 + j];
         memset(t, 0, lz * sizeof *t);
-        double peak = 0, xmax = 0, s2 = 0;
-        size_t ties = 0;
-        copy_channel(r, nch, t, lz, end, m, s, we, &xmax, &ties, &peak);
+        double peak = 0, s2 = 0;
+        ema_extreme e = {0, 0};
+        ema_extreme_fold_copy(&e, r, nch, span, m, s, we ? we + lz : NULL, t + lz, &peak);
         for (size_t k = t0; k < end; k++)
             s2 += t[k] * t[k];
         if (end < w->filled[1 + j])
             memset(t + end, 0, (w->filled[1 + j] - end) * sizeof *t);
         w->filled[1 + j] = end;
-        ex[x->resp_col[j]] = (extreme){xmax, ties};
+        ex[x->resp_col[j]] = e;
         peak_resp[j] = peak;
         tail_rms[j] = sqrt(s2 / (double)(end - t0));
     }
@@ -406,15 +350,8 @@ static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, con
             used = x->resp_col[j] == c;
         if (!used) {
             /* a channel the campaign does not use is checked all the same */
-            double xmax = 0;
-            size_t ties = 0;
-            for (size_t k = 0; k < span; k++) {
-                double a = fabs(xc[k * nch]);
-                if (a > xmax)
-                    xmax = a, ties = 0;
-                ties += a == xmax;
-            }
-            ex[c] = (extreme){xmax, ties};
+            ex[c] = (ema_extreme){0, 0};
+            ema_extreme_fold(&ex[c], xc, nch, span);
         }
         if (overload(hit, &ex[c], xc, nch, span, c, bi->bits, x->fs))
             return 0;

@@ -1,11 +1,198 @@
 /* Hit detection and block checks. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "ema/hits.h"
 #include "frf_private.h"
 #include "internal.h"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+/* ---- largest magnitudes ----------------------------------------------------------------------
+ * A span is taken in pieces of EXT_PIECE frames: the largest magnitude of a piece is found first
+ * (vector instructions where available), and its samples are counted only when that magnitude
+ * reaches the largest so far, which after the first pieces of a hit's block is rare. */
+#define EXT_PIECE 256
+
+static size_t count_abs(const double *x, size_t st, size_t n, double v)
+{
+    size_t c = 0;
+    for (size_t i = 0; i < n; i++)
+        c += fabs(x[i * st]) == v;
+    return c;
+}
+
+static void fold_piece(ema_extreme *e, const double *x, size_t st, size_t n, double pmax)
+{
+    if (pmax > e->xmax) {
+        e->xmax = pmax;
+        e->ties = count_abs(x, st, n, pmax);
+    } else if (pmax == e->xmax) {
+        e->ties += count_abs(x, st, n, pmax);
+    }
+}
+
+static double max_abs_scalar(const double *x, size_t st, size_t n)
+{
+    double m = 0;
+    for (size_t i = 0; i < n; i++) {
+        double a = fabs(x[i * st]);
+        m = a > m ? a : m;
+    }
+    return m;
+}
+
+static double copy_scalar(const double *x, size_t st, size_t n, double m, double s,
+                          const double *w, double *t, double *peak)
+{
+    double xm = 0, pk = *peak;
+    for (size_t i = 0; i < n; i++) {
+        double r = x[i * st], a = fabs(r), v = (r - m) * s;
+        if (w)
+            v *= w[i];
+        t[i] = v;
+        xm = a > xm ? a : xm;
+        pk = fabs(v) > pk ? fabs(v) : pk;
+    }
+    *peak = pk;
+    return xm;
+}
+
+#if defined(__SSE2__)
+static inline __m128d abs_pd(__m128d v)
+{
+    return _mm_and_pd(v, _mm_castsi128_pd(_mm_set1_epi64x(INT64_MAX)));
+}
+
+static inline double hmax_pd(__m128d v)
+{
+    double a = _mm_cvtsd_f64(v), b = _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
+    return a > b ? a : b;
+}
+
+/* x[i st] and x[(i + 1) st] */
+static inline __m128d load2(const double *x, size_t st)
+{
+    return _mm_loadh_pd(_mm_load_sd(x), x + st);
+}
+
+/* The magnitudes are never NaN (the samples are finite; a product that overflows is an infinity),
+ * so maxpd is the scalar a > m ? a : m. */
+static double max_abs_vec(const double *x, size_t st, size_t n)
+{
+    __m128d m0 = _mm_setzero_pd(), m1 = _mm_setzero_pd();
+    size_t i = 0;
+    if (st == 1)
+        for (; i + 4 <= n; i += 4) {
+            m0 = _mm_max_pd(m0, abs_pd(_mm_loadu_pd(x + i)));
+            m1 = _mm_max_pd(m1, abs_pd(_mm_loadu_pd(x + i + 2)));
+        }
+    else
+        for (; i + 4 <= n; i += 4) {
+            const double *q = x + i * st;
+            m0 = _mm_max_pd(m0, abs_pd(load2(q, st)));
+            m1 = _mm_max_pd(m1, abs_pd(load2(q + 2 * st, st)));
+        }
+    double m = hmax_pd(_mm_max_pd(m0, m1)), r = max_abs_scalar(x + i * st, st, n - i);
+    return r > m ? r : m;
+}
+
+static double copy_vec(const double *x, size_t st, size_t n, double m, double s,
+                       const double *w, double *t, double *peak)
+{
+    const __m128d mv = _mm_set1_pd(m), sv = _mm_set1_pd(s);
+    __m128d x0 = _mm_setzero_pd(), x1 = _mm_setzero_pd(), p0 = _mm_set1_pd(*peak), p1 = p0;
+    size_t i = 0;
+    if (w)
+        for (; i + 4 <= n; i += 4) {
+            const double *q = x + i * st;
+            __m128d r0 = load2(q, st), r1 = load2(q + 2 * st, st);
+            __m128d v0 = _mm_mul_pd(_mm_mul_pd(_mm_sub_pd(r0, mv), sv), _mm_loadu_pd(w + i));
+            __m128d v1 = _mm_mul_pd(_mm_mul_pd(_mm_sub_pd(r1, mv), sv), _mm_loadu_pd(w + i + 2));
+            _mm_storeu_pd(t + i, v0);
+            _mm_storeu_pd(t + i + 2, v1);
+            x0 = _mm_max_pd(x0, abs_pd(r0));
+            x1 = _mm_max_pd(x1, abs_pd(r1));
+            p0 = _mm_max_pd(p0, abs_pd(v0));
+            p1 = _mm_max_pd(p1, abs_pd(v1));
+        }
+    else
+        for (; i + 4 <= n; i += 4) {
+            const double *q = x + i * st;
+            __m128d r0 = load2(q, st), r1 = load2(q + 2 * st, st);
+            __m128d v0 = _mm_mul_pd(_mm_sub_pd(r0, mv), sv);
+            __m128d v1 = _mm_mul_pd(_mm_sub_pd(r1, mv), sv);
+            _mm_storeu_pd(t + i, v0);
+            _mm_storeu_pd(t + i + 2, v1);
+            x0 = _mm_max_pd(x0, abs_pd(r0));
+            x1 = _mm_max_pd(x1, abs_pd(r1));
+            p0 = _mm_max_pd(p0, abs_pd(v0));
+            p1 = _mm_max_pd(p1, abs_pd(v1));
+        }
+    double pk = hmax_pd(_mm_max_pd(p0, p1)), xm = hmax_pd(_mm_max_pd(x0, x1));
+    double r = copy_scalar(x + i * st, st, n - i, m, s, w ? w + i : NULL, t + i, &pk);
+    *peak = pk;
+    return r > xm ? r : xm;
+}
+#else
+#define max_abs_vec max_abs_scalar
+#define copy_vec copy_scalar
+#endif
+
+static double fold(ema_extreme *e, const double *x, size_t st, size_t n,
+                   double (*maxf)(const double *, size_t, size_t))
+{
+    double all = 0;
+    for (size_t i = 0; i < n; i += EXT_PIECE) {
+        size_t len = n - i < EXT_PIECE ? n - i : EXT_PIECE;
+        double pm = maxf(x + i * st, st, len);
+        fold_piece(e, x + i * st, st, len, pm);
+        all = pm > all ? pm : all;
+    }
+    return all;
+}
+
+static double fold_copy(ema_extreme *e, const double *x, size_t st, size_t n, double m, double s,
+                        const double *w, double *t, double *peak,
+                        double (*copyf)(const double *, size_t, size_t, double, double,
+                                        const double *, double *, double *))
+{
+    double all = 0;
+    for (size_t i = 0; i < n; i += EXT_PIECE) {
+        size_t len = n - i < EXT_PIECE ? n - i : EXT_PIECE;
+        double pm = copyf(x + i * st, st, len, m, s, w ? w + i : NULL, t + i, peak);
+        fold_piece(e, x + i * st, st, len, pm);
+        all = pm > all ? pm : all;
+    }
+    return all;
+}
+
+double ema_extreme_fold(ema_extreme *e, const double *x, size_t st, size_t n)
+{
+    return fold(e, x, st, n, max_abs_vec);
+}
+
+double ema_extreme_fold_scalar(ema_extreme *e, const double *x, size_t st, size_t n)
+{
+    return fold(e, x, st, n, max_abs_scalar);
+}
+
+double ema_extreme_fold_copy(ema_extreme *e, const double *x, size_t st, size_t n, double m,
+                             double s, const double *w, double *t, double *peak)
+{
+    return fold_copy(e, x, st, n, m, s, w, t, peak, copy_vec);
+}
+
+double ema_extreme_fold_copy_scalar(ema_extreme *e, const double *x, size_t st, size_t n,
+                                    double m, double s, const double *w, double *t,
+                                    double *peak)
+{
+    return fold_copy(e, x, st, n, m, s, w, t, peak, copy_scalar);
+}
 
 const char *ema_hit_verdict_name(ema_hit_verdict v)
 {
