@@ -255,6 +255,73 @@ static void non_finite_samples(void **state)
     }
 }
 
+/* Float files longer than one read request of the reader (16 Ki samples): every sample widened
+ * to the double of the same value, across the requests, whatever its bits (random finite bit
+ * patterns: subnormals, -0, the largest floats); and a NaN or an infinity in a later request, in
+ * the last samples (the tail of a vector loop) or as a signalling NaN is still found. */
+static void long_float_files(void **state)
+{
+    (void)state;
+    enum { NCH = 3, NF = 9001 };
+    uint64_t rng = 0x5851F42D4C957F2DULL;
+    float *v = malloc(NCH * NF * sizeof *v);
+    assert_non_null(v);
+    for (size_t i = 0; i < NCH * NF; i++) {
+        uint32_t u;
+        do {
+            u = (uint32_t)(ema_test_rand(&rng) * 4294967296.0);
+        } while ((u & 0x7f800000u) == 0x7f800000u);
+        if (i % 97 == 3)
+            u &= 0x807fffffu; /* subnormal or zero of either sign */
+        memcpy(&v[i], &u, 4);
+    }
+    static const struct {
+        int ch, frame;
+        uint32_t bits;
+        const char *what;
+    } cases[] = {{0, 0, 0, NULL},
+                 {2, 6000, 0x7fc00000u, "channel 2, frame 6000: NaN sample"},
+                 {3, NF - 1, 0x7f800000u, "channel 3, frame 9000: infinite sample"},
+                 {1, NF - 2, 0xff800000u, "channel 1, frame 8999: infinite sample"},
+                 {2, 5461, 0x7f800001u, "channel 2, frame 5461: NaN sample"}};
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        bytes o = {0};
+        wav_header(&o, 3, NCH, 1000, 32, NCH * NF * 4);
+        for (int k = 0; k < NF; k++)
+            for (int c = 1; c <= NCH; c++) {
+                uint32_t u;
+                memcpy(&u, &v[(size_t)k * NCH + (size_t)(c - 1)], 4);
+                if (c == cases[i].ch && k == cases[i].frame)
+                    u = cases[i].bits;
+                put_le(&o, u, 4);
+            }
+        const char *path = write_bytes("longfloat.wav", &o);
+        ema_recording *r = NULL;
+        ema_error err;
+        ema_error_clear(&err);
+        ema_status st = ema_recording_read(path, 0, &r, &err);
+        if (!cases[i].what) {
+            assert_int_equal(st, EMA_OK);
+            assert_int_equal(r->n_frames, NF);
+            size_t bad = 0;
+            for (size_t k = 0; k < NF; k++)
+                for (size_t c = 0; c < NCH; c++) {
+                    double want = (double)v[k * NCH + c], got = r->data[k + c * NF];
+                    bad += memcmp(&want, &got, sizeof got) != 0;
+                }
+            assert_int_equal(bad, 0);
+            ema_recording_free(r);
+        } else {
+            assert_int_equal(st, EMA_EFORMAT);
+            assert_null(r);
+            if (!strstr(err.detail, cases[i].what) || !strstr(err.detail, "longfloat.wav"))
+                fail_msg("detail '%s', expected '%s'", err.detail, cases[i].what);
+        }
+        free(o.b);
+    }
+    free(v);
+}
+
 /* ---- lengths ----------------------------------------------------------------------------- */
 
 /* Longer than the first read buffer (64 Ki samples): read in chunks to the end, every value in
@@ -508,6 +575,7 @@ int main(void)
         cmocka_unit_test(pcm8_24_32_scaling),
         cmocka_unit_test(float_and_double_as_stored),
         cmocka_unit_test(non_finite_samples),
+        cmocka_unit_test(long_float_files),
         cmocka_unit_test(long_files_are_read_whole),
         cmocka_unit_test(declared_length_is_not_trusted),
         cmocka_unit_test(frame_cap),

@@ -9,6 +9,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "ema/recording.h"
 #include "frf_private.h"
 #include "internal.h"
@@ -88,6 +92,48 @@ static int any_nonfinite(const double *v, size_t n)
     return ((b0 | b1 | b2 | b3) >> 63) != 0;
 }
 
+/* f[0..n) widened to d[0..n); 1 when one of them is not finite (f - f is +0 exactly for a finite
+ * f, NaN otherwise: the bits of every difference are or-ed). */
+static int widen_floats(const float *f, size_t n, double *d)
+{
+    size_t i = 0;
+    int bad = 0;
+#if defined(__SSE2__)
+    __m128 acc = _mm_setzero_ps();
+    for (; i + 4 <= n; i += 4) {
+        __m128 v = _mm_loadu_ps(f + i);
+        acc = _mm_or_ps(acc, _mm_sub_ps(v, v));
+        _mm_storeu_pd(d + i, _mm_cvtps_pd(v));
+        _mm_storeu_pd(d + i + 2, _mm_cvtps_pd(_mm_movehl_ps(v, v)));
+    }
+    bad = _mm_movemask_epi8(_mm_cmpeq_epi32(_mm_castps_si128(acc), _mm_setzero_si128())) != 0xffff;
+#endif
+    for (; i < n; i++) {
+        d[i] = f[i];
+        bad |= !isfinite(f[i]);
+    }
+    return bad;
+}
+
+/* Up to want frames of a float file through the staging buffer (stage_frames frames), widened
+ * into dst; *bad set when a sample is not finite. Frames read. */
+static size_t read_floats(SNDFILE *sf, size_t nch, double *dst, size_t want, float *stage,
+                          size_t stage_frames, int *bad)
+{
+    size_t done = 0;
+    while (done < want) {
+        size_t m = want - done < stage_frames ? want - done : stage_frames;
+        sf_count_t got = sf_readf_float(sf, stage, (sf_count_t)m);
+        if (got <= 0)
+            break;
+        *bad |= widen_floats(stage, (size_t)got * nch, dst + done * nch);
+        done += (size_t)got;
+        if ((size_t)got < m)
+            break;
+    }
+    return done;
+}
+
 /* Read every frame of sf into b (interleaved), growing b's buffer with the data actually read:
  * a header is trusted with an allocation only as far as the file's size (file_bytes, 0 unknown)
  * makes it plausible. */
@@ -134,15 +180,30 @@ static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, 
     size_t hint = info->frames > 0 && (uint64_t)info->frames < (uint64_t)max_frames
                       ? (size_t)info->frames
                       : 0;
+    /* Float samples are read as floats and widened here (exactly what sf_readf_double gives,
+     * at a fraction of its cost), non-finite ones noticed on the way; integer samples are read as
+     * doubles, normalised by libsndfile, and are finite by construction. */
+    int sub = info->format & SF_FORMAT_SUBMASK;
+    int integer = sub == SF_FORMAT_PCM_S8 || sub == SF_FORMAT_PCM_U8 || sub == SF_FORMAT_PCM_16 ||
+                  sub == SF_FORMAT_PCM_24 || sub == SF_FORMAT_PCM_32;
+    size_t stage_frames = 16384 / nch ? 16384 / nch : 1;
+    float *stage = sub == SF_FORMAT_FLOAT ? malloc(stage_frames * nch * sizeof *stage) : NULL;
+    if (sub == SF_FORMAT_FLOAT && !stage)
+        return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+    int bad = 0;
     for (;;) {
         if (n == cap) {
-            if (cap >= max_frames)
+            if (cap >= max_frames) {
+                free(stage);
                 return ema_fail(err, EMA_ENOMEM, "%s: more than %zu frames: too long", name,
                                 max_frames);
+            }
             size_t ncap = cap * 2 > max_frames ? max_frames : cap * 2;
             double *t = realloc(b->data, ncap * nch * sizeof *t);
-            if (!t)
+            if (!t) {
+                free(stage);
                 return ema_fail(err, EMA_ENOMEM, "%s: out of memory", name);
+            }
             b->data = t;
             b->cap = ncap * nch;
             cap = ncap;
@@ -150,16 +211,23 @@ static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, 
         size_t want = hint == 0 ? 4096 : n < hint ? hint - n : n == hint ? 1 : 4096;
         if (want > cap - n)
             want = cap - n;
-        sf_count_t got = sf_readf_double(sf, b->data + n * nch, (sf_count_t)want);
-        if (got <= 0)
+        size_t got;
+        if (stage) {
+            got = read_floats(sf, nch, b->data + n * nch, want, stage, stage_frames, &bad);
+        } else {
+            sf_count_t g = sf_readf_double(sf, b->data + n * nch, (sf_count_t)want);
+            got = g > 0 ? (size_t)g : 0;
+        }
+        if (got == 0)
             break;
-        n += (size_t)got;
+        n += got;
     }
+    free(stage);
     if (sf_error(sf) != SF_ERR_NO_ERROR)
         return ema_fail(err, EMA_EFORMAT, "%s: read error: %s", name, sf_strerror(sf));
     if (n == 0)
         return ema_fail(err, EMA_EFORMAT, "%s: no samples (empty or header-only file)", name);
-    if (any_nonfinite(b->data, n * nch))
+    if (sub == SF_FORMAT_FLOAT ? bad : !integer && any_nonfinite(b->data, n * nch))
         for (size_t k = 0; k < n; k++)
             for (size_t c = 0; c < nch; c++) {
                 double v = b->data[k * nch + c];
@@ -167,7 +235,6 @@ static ema_status read_into(SNDFILE *sf, const SF_INFO *info, const char *name, 
                     return ema_fail(err, EMA_EFORMAT, "%s: channel %zu, frame %zu: %s sample",
                                     name, c + 1, k, isnan(v) ? "NaN" : "infinite");
             }
-    int sub = info->format & SF_FORMAT_SUBMASK;
     b->is_float = sub == SF_FORMAT_FLOAT || sub == SF_FORMAT_DOUBLE;
     switch (sub) {
     case SF_FORMAT_PCM_S8:
