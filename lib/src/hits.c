@@ -143,6 +143,9 @@ static double copy_vec(const double *x, size_t st, size_t n, double m, double s,
 #define copy_vec copy_scalar
 #endif
 
+/* Frames of the force tested at once for the quiet part between hits. */
+#define QUIET_RUN 64
+
 static double fold(ema_extreme *e, const double *x, size_t st, size_t n,
                    double (*maxf)(const double *, size_t, size_t))
 {
@@ -246,18 +249,7 @@ ema_status ema_hits_find_strided(const double *force, size_t st, double scale, s
     *n_found = 0;
     if (!(fs_hz > 0) || n == 0)
         return ema_fail(err, EMA_EINVAL, "empty force signal");
-    double fpeak = 0, fpeak2 = 0;
-    size_t k2 = 0;
-    for (; k2 + 2 <= n; k2 += 2) {
-        double a = fabs(force[k2 * st]), b = fabs(force[(k2 + 1) * st]);
-        fpeak = a > fpeak ? a : fpeak;
-        fpeak2 = b > fpeak2 ? b : fpeak2;
-    }
-    if (k2 < n) {
-        double a = fabs(force[k2 * st]);
-        fpeak = a > fpeak ? a : fpeak;
-    }
-    fpeak = fpeak2 > fpeak ? fpeak2 : fpeak;
+    double fpeak = max_abs_vec(force, st, n);
     if (!(fpeak > 0))
         return ema_fail(err, EMA_ENODATA, "force channel is zero everywhere: no hit");
     double thr = p->trigger_level * fpeak;
@@ -268,10 +260,9 @@ ema_status ema_hits_find_strided(const double *force, size_t st, double scale, s
     double last_width = 0;
     int have_last = 0;
     while (k < n) {
-        /* the quiet part between hits: four samples per test */
-        while (k + 4 <= n && fabs(force[k * st]) < thr && fabs(force[(k + 1) * st]) < thr &&
-               fabs(force[(k + 2) * st]) < thr && fabs(force[(k + 3) * st]) < thr)
-            k += 4;
+        /* the quiet part between hits: QUIET_RUN samples per test */
+        while (k + QUIET_RUN <= n && max_abs_vec(force + k * st, st, QUIET_RUN) < thr)
+            k += QUIET_RUN;
         while (k < n && fabs(force[k * st]) < thr)
             k++;
         if (k >= n)
