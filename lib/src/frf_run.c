@@ -61,6 +61,7 @@ typedef struct {
     int *group_node;
     size_t *rec_group;
     node_sums *node;             /* per excitation node */
+    double *node_gff;            /* n_groups x nl: the nodes' gff arrays */
     ema_frf_set *acc;            /* nl lines x (node, response): h sums X conj(F), coherence sums
                                     |X|^2; turned into the FRFs and coherence of the band at the
                                     end, in place */
@@ -79,10 +80,11 @@ typedef struct {
 /* What a worker holds: the recording being processed, one block per channel. */
 typedef struct {
     ema_recbuf rb;
-    double **tb;                 /* 1 + nr blocks of L (force first), FFTW-aligned */
+    double **tb;                 /* 1 + nr blocks of L (force first), 64-byte aligned */
     fftw_complex *spec;          /* n_half */
     fftw_complex *F;             /* n_half: force spectrum of the current hit */
     size_t *filled;              /* per block: frames from the start that may be non-zero */
+    void *arena;                 /* the blocks, spectra and sums below point into it */
     /* the sums of the recording being processed (small enough to stay in cache over its hits;
      * the first accepted hit sets them): nl lines, then nl x nr */
     double *gff;
@@ -153,42 +155,49 @@ static ema_status load_recording(run_ctx *x, size_t i, ema_recbuf *b, ema_error 
 
 static void worker_free(worker_ws *w, size_t nr)
 {
-    if (w->tb)
-        for (size_t j = 0; j <= nr; j++)
-            fftw_free(w->tb[j]);
+    (void)nr;
     free(w->tb);
-    fftw_free(w->spec);
-    fftw_free(w->F);
     free(w->filled);
-    free(w->gff);
-    free(w->gxf);
-    free(w->gxx);
+    free(w->arena);
     ema_recbuf_free(&w->rb);
     memset(w, 0, sizeof *w);
 }
 
-/* Blocks and spectra for the settled block length (the recording buffer may already hold data). */
+/* Bytes of a piece of a worker's arena: a multiple of 64, so that every piece keeps the
+ * alignment of the arena (what FFTW's SIMD code wants of its arrays). */
+static size_t piece_bytes(size_t n, size_t size)
+{
+    return n > (SIZE_MAX - 64) / size ? SIZE_MAX : (n * size + 63) & ~(size_t)63;
+}
+
+/* Blocks and spectra for the settled block length (the recording buffer may already hold data),
+ * in one arena (ema_alloc_big: pages faulted in at once, not one by one as loops reach them). */
 static ema_status worker_blocks(run_ctx *x, worker_ws *w, ema_error *err)
 {
-    size_t nr = x->nr, L = x->L;
+    size_t nr = x->nr, L = x->L, nh = x->n_half;
+    size_t b_tb = piece_bytes(L, sizeof(double)), b_sp = piece_bytes(nh, sizeof(fftw_complex));
+    size_t b_gff = piece_bytes(nh, sizeof *w->gff), b_gxf = piece_bytes(nh, sizeof *w->gxf);
+    size_t b_gxx = piece_bytes(nh, sizeof *w->gxx);
+    size_t total = 0;
+    int ok = b_tb < SIZE_MAX / 4096 && b_sp < SIZE_MAX / 4096 && b_gxf < SIZE_MAX / 4096;
+    if (ok)
+        total = (nr + 1) * b_tb + 2 * b_sp + b_gff + nr * (b_gxf + b_gxx);
     w->tb = ema_calloc(nr + 1, sizeof *w->tb);
     w->filled = ema_calloc(nr + 1, sizeof *w->filled);
-    w->spec = fftw_alloc_complex(x->n_half);
-    w->F = fftw_alloc_complex(x->n_half);
-    size_t nh = x->n_half;
-    w->gff = malloc(nh * sizeof *w->gff);
-    w->gxf = nr <= SIZE_MAX / (nh * sizeof *w->gxf) ? malloc(nh * nr * sizeof *w->gxf) : NULL;
-    w->gxx = nr <= SIZE_MAX / (nh * sizeof *w->gxx) ? malloc(nh * nr * sizeof *w->gxx) : NULL;
-    int ok = w->tb && w->filled && w->spec && w->F && w->gff && w->gxf && w->gxx;
-    for (size_t j = 0; ok && j <= nr; j++) {
-        w->tb[j] = fftw_alloc_real(L);
-        if (!w->tb[j])
-            ok = 0;
-        else
-            memset(w->tb[j], 0, L * sizeof *w->tb[j]);
-    }
-    if (!ok)
+    w->arena = ok ? ema_alloc_big(total + 64) : NULL;
+    if (!w->tb || !w->filled || !w->arena)
         return ema_fail(err, EMA_ENOMEM, "out of memory");
+    char *p = (char *)(((uintptr_t)w->arena + 63) & ~(uintptr_t)63);
+    for (size_t j = 0; j <= nr; j++, p += b_tb) {
+        w->tb[j] = (double *)p;
+        memset(p, 0, L * sizeof(double));
+    }
+    w->spec = (fftw_complex *)p;
+    w->F = (fftw_complex *)(p + b_sp);
+    p += 2 * b_sp;
+    w->gff = (double *)p;
+    w->gxf = (double complex *)(p + b_gff);
+    w->gxx = (double *)(p + b_gff + nr * b_gxf);
     return EMA_OK;
 }
 
@@ -675,16 +684,16 @@ static int opt_full(const run_ctx *x)
     return x->opt->full_band;
 }
 
-/* Tail RMS / peak of the block v[0..span) (frames lz .. lz + span of the block) under an
- * exponential window ending at e (1: none), and the tail RMS itself. */
-static double tail_ratio(const double *v, size_t span, size_t lz, size_t L, double e,
-                         double *rms_out)
+/* Tail RMS / peak of the block v[k] = (r[k st] - m) s, k < span (frames lz .. lz + span of the
+ * block), under an exponential window ending at e (1: none), and the tail RMS itself. */
+static double tail_ratio(const double *r, size_t st, double m, double sc, size_t span, size_t lz,
+                         size_t L, double e, double *rms_out)
 {
     size_t tail = tail_frames(L), end = lz + span, t0 = end > tail ? end - tail : 0;
     double step = e < 1.0 ? pow(e, 1.0 / (double)L) : 1.0, w = e < 1.0 ? pow(e, (double)lz / (double)L) : 1.0;
     double peak = 0, s2 = 0;
     for (size_t k = 0; k < span; k++, w *= step) {
-        double a = fabs(v[k] * w);
+        double a = fabs((r[k * st] - m) * sc * w);
         peak = fmax(peak, a);
         if (lz + k >= t0)
             s2 += a * a;
@@ -695,7 +704,9 @@ static double tail_ratio(const double *v, size_t span, size_t lz, size_t L, doub
 }
 
 typedef struct {
-    double *v;          /* span samples: offset removed, in SI units */
+    const double *r;    /* the response's first recorded frame in the recording (stride st) */
+    size_t st;
+    double m, sc;       /* its offset and factor to SI units: (r[k st] - m) sc */
     size_t span, lz;
     double noise;       /* RMS before the pulse */
     size_t resp;        /* 0-based response */
@@ -710,7 +721,8 @@ static int all_decay(const decay_case *dc, size_t n, size_t L, double e, double 
     *worst = 0;
     *worst_resp = 0;
     for (size_t q = 0; q < n; q++) {
-        double rms, r = tail_ratio(dc[q].v, dc[q].span, dc[q].lz, L, e, &rms);
+        double rms, r = tail_ratio(dc[q].r, dc[q].st, dc[q].m, dc[q].sc, dc[q].span, dc[q].lz,
+                                   L, e, &rms);
         double noise_e = 3.0 * dc[q].noise;
         if (rms <= margin * noise_e)
             continue;
@@ -757,14 +769,13 @@ static ema_status choose_exp_window(run_ctx *x, const ema_recbuf *rb, ema_hit *h
             const double *r = rb->data + b0 * nch + x->resp_col[j];
             double m = offset_of(r, nch, npre), s = x->resp_factor[j], peak = 0;
             decay_case *q = &dc[nc];
-            q->v = malloc(span * sizeof *q->v);
-            if (!q->v) {
-                st = ema_fail(err, EMA_ENOMEM, "out of memory");
-                goto done;
-            }
+            q->r = r;
+            q->st = nch;
+            q->m = m;
+            q->sc = s;
             for (size_t k = 0; k < span; k++) {
-                q->v[k] = (r[k * nch] - m) * s;
-                peak = fmax(peak, fabs(q->v[k]));
+                double a = fabs((r[k * nch] - m) * s);
+                peak = a > peak ? a : peak;
             }
             q->span = span;
             q->lz = hit->lead_zeros;
@@ -777,8 +788,6 @@ static ema_status choose_exp_window(run_ctx *x, const ema_recbuf *rb, ema_hit *h
         }
         if (!at_rest) {
             /* rejected whatever the window: not a measure of the decay */
-            for (size_t q = first; q < nc; q++)
-                free(dc[q].v);
             nc = first;
         }
     }
@@ -805,8 +814,6 @@ static ema_status choose_exp_window(run_ctx *x, const ema_recbuf *rb, ema_hit *h
     }
     *end_value = exp(lo);
 done:
-    for (size_t q = 0; q < nc; q++)
-        free(dc[q].v);
     free(dc);
     free(rest);
     free(noise);
@@ -1019,11 +1026,16 @@ static ema_status alloc_sums(run_ctx *x, ema_error *err)
     x->node = ema_calloc(x->n_groups, sizeof *x->node);
     if (!x->node)
         return ema_fail(err, EMA_ENOMEM, "out of memory");
+    /* every node's force sums in one block (each written by the node's first recording) */
+    if (x->nl > SIZE_MAX / sizeof(double) / x->n_groups)
+        return ema_fail(err, EMA_ENOMEM, "out of memory");
+    x->node_gff = ema_alloc_big(x->n_groups * x->nl * sizeof(double));
+    if (!x->node_gff)
+        return ema_fail(err, EMA_ENOMEM, "out of memory");
+    memset(x->node_gff, 0, x->n_groups * x->nl * sizeof(double));
     for (size_t g = 0; g < x->n_groups; g++) {
         pthread_mutex_init(&x->node[g].lock, NULL);
-        x->node[g].gff = ema_calloc(x->nl, sizeof *x->node[g].gff);
-        if (!x->node[g].gff)
-            return ema_fail(err, EMA_ENOMEM, "out of memory");
+        x->node[g].gff = x->node_gff + g * x->nl;
     }
     return EMA_OK;
 }
@@ -1077,12 +1089,11 @@ static void free_ctx(run_ctx *x)
         fftw_destroy_plan(x->plan);
         ema_fftw_unlock();
     }
-    if (x->node)
-        for (size_t g = 0; g < x->n_groups; g++) {
-            free(x->node[g].gff);
+    if (x->node && x->node_gff)
+        for (size_t g = 0; g < x->n_groups; g++)
             pthread_mutex_destroy(&x->node[g].lock);
-        }
     free(x->node);
+    free(x->node_gff);
     ema_frf_set_free(x->acc);
     if (x->dfac)
         for (size_t j = 0; j < x->nr; j++)
