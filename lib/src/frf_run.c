@@ -17,6 +17,10 @@
 #include "frf_private.h"
 #include "internal.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #define MAX_HITS 64
 
 /* What is summed per excitation node besides its cross and response spectra (which are summed
@@ -292,6 +296,63 @@ typedef struct {
     size_t group;          /* the excitation node's index */
 } block_info;
 
+/* A response's spectrum X into the recording's sums, lines k < nl (interleaved complex): X times
+ * df[k] first when df is not NULL, then gxf[k] = X conj(F) and gxx[k] = |X|^2, set (first) or
+ * added. Two lines per turn with SSE2 where available, the same operations in the same order as
+ * the scalar loop, so the same sums to the bit. */
+static void cross_sums(const double *restrict X, const double *restrict F,
+                       const double *restrict df, double *restrict gxf, double *restrict gxx,
+                       size_t nl, int first)
+{
+    size_t k = 0;
+#if defined(__SSE2__)
+    for (; k + 2 <= nl; k += 2) {
+        __m128d x0 = _mm_loadu_pd(X + 2 * k), x1 = _mm_loadu_pd(X + 2 * k + 2);
+        __m128d xr = _mm_unpacklo_pd(x0, x1), xi = _mm_unpackhi_pd(x0, x1);
+        if (df) {
+            __m128d d0 = _mm_loadu_pd(df + 2 * k), d1 = _mm_loadu_pd(df + 2 * k + 2);
+            __m128d dr = _mm_unpacklo_pd(d0, d1), di = _mm_unpackhi_pd(d0, d1);
+            __m128d yr = _mm_sub_pd(_mm_mul_pd(xr, dr), _mm_mul_pd(xi, di));
+            __m128d yi = _mm_add_pd(_mm_mul_pd(xr, di), _mm_mul_pd(xi, dr));
+            xr = yr;
+            xi = yi;
+        }
+        __m128d f0 = _mm_loadu_pd(F + 2 * k), f1 = _mm_loadu_pd(F + 2 * k + 2);
+        __m128d fr = _mm_unpacklo_pd(f0, f1), fi = _mm_unpackhi_pd(f0, f1);
+        __m128d re = _mm_add_pd(_mm_mul_pd(xr, fr), _mm_mul_pd(xi, fi));
+        __m128d im = _mm_sub_pd(_mm_mul_pd(xi, fr), _mm_mul_pd(xr, fi));
+        __m128d xx = _mm_add_pd(_mm_mul_pd(xr, xr), _mm_mul_pd(xi, xi));
+        __m128d g0 = _mm_unpacklo_pd(re, im), g1 = _mm_unpackhi_pd(re, im);
+        if (!first) {
+            g0 = _mm_add_pd(_mm_loadu_pd(gxf + 2 * k), g0);
+            g1 = _mm_add_pd(_mm_loadu_pd(gxf + 2 * k + 2), g1);
+            xx = _mm_add_pd(_mm_loadu_pd(gxx + k), xx);
+        }
+        _mm_storeu_pd(gxf + 2 * k, g0);
+        _mm_storeu_pd(gxf + 2 * k + 2, g1);
+        _mm_storeu_pd(gxx + k, xx);
+    }
+#endif
+    for (; k < nl; k++) {
+        double xr = X[2 * k], xi = X[2 * k + 1], fr = F[2 * k], fi = F[2 * k + 1];
+        if (df) {
+            double dr = df[2 * k], di = df[2 * k + 1], yr = xr * dr - xi * di;
+            xi = xr * di + xi * dr;
+            xr = yr;
+        }
+        double re = xr * fr + xi * fi, im = xi * fr - xr * fi, xx = xr * xr + xi * xi;
+        if (first) {
+            gxf[2 * k] = re;
+            gxf[2 * k + 1] = im;
+            gxx[k] = xx;
+        } else {
+            gxf[2 * k] += re;
+            gxf[2 * k + 1] += im;
+            gxx[k] += xx;
+        }
+    }
+}
+
 /* One hit: every channel's block made in one pass (offsets removed, scaled, windowed) that also
  * gathers what the checks need (largest raw magnitude and its ties, the peak, the tail); then the
  * checks in the order of ema_hit_check_block and the spectral checks; if accepted, one FFT per
@@ -434,29 +495,8 @@ static int push_hit(run_ctx *x, worker_ws *w, ema_hit *hit, const double *d, con
             gff[k] += F[2 * k] * F[2 * k] + F[2 * k + 1] * F[2 * k + 1];
     for (size_t j = 0; j < nr; j++) {
         fftw_execute_dft_r2c(x->plan, w->tb[1 + j], w->spec);
-        double *restrict gxf = (double *)(w->gxf + j * nl), *restrict gxx = w->gxx + j * nl;
-        double *restrict X = (double *)w->spec;
-        const double *restrict df = (const double *)x->dfac[j];
-        if (df)
-            for (size_t k = 0; k < nl; k++) {
-                double xr = X[2 * k], xi = X[2 * k + 1], dr = df[2 * k], di = df[2 * k + 1];
-                X[2 * k] = xr * dr - xi * di;
-                X[2 * k + 1] = xr * di + xi * dr;
-            }
-        if (first)
-            for (size_t k = 0; k < nl; k++) {
-                double xr = X[2 * k], xi = X[2 * k + 1], fr = F[2 * k], fi = F[2 * k + 1];
-                gxf[2 * k] = xr * fr + xi * fi;
-                gxf[2 * k + 1] = xi * fr - xr * fi;
-                gxx[k] = xr * xr + xi * xi;
-            }
-        else
-            for (size_t k = 0; k < nl; k++) {
-                double xr = X[2 * k], xi = X[2 * k + 1], fr = F[2 * k], fi = F[2 * k + 1];
-                gxf[2 * k] += xr * fr + xi * fi;
-                gxf[2 * k + 1] += xi * fr - xr * fi;
-                gxx[k] += xr * xr + xi * xi;
-            }
+        cross_sums((const double *)w->spec, F, (const double *)x->dfac[j],
+                   (double *)(w->gxf + j * nl), w->gxx + j * nl, nl, first);
     }
     w->count++;
     return 1;
