@@ -9,6 +9,7 @@
 #include "ema_test.h"
 #include "ema.h"
 #include "ema/uff.h"
+#include "internal.h"
 
 /* ---- helpers -------------------------------------------------------------------------------- */
 
@@ -1204,6 +1205,105 @@ static void measured_frfs_round_trip(void **state)
     remove(dir);
 }
 
+/* The UFF double layout of the writer, ema_format_e20_lines, against printf's "%20.12E" to the
+ * character, four numbers to a line (and one and three): 1.5 million random values over the
+ * decades of FRFs and beyond (two- and three-digit exponents, both signs), every power of ten from
+ * 1e-30 to 1e30 and its neighbours (where the exponent estimate changes), exact and near ties at
+ * the 13th digit in every scaling the fast path meets (m + 1/2 for 13-digit m, divided by
+ * 10^j), values that round up into the next decade, 14-digit scalings (exponent estimated one
+ * too low), zeros of both signs, subnormals, the ends of the range, infinities and NaN. */
+static size_t e20_lines_vs_printf(const double *v, size_t n, size_t per, char *got, char *want)
+{
+    size_t ng = ema_format_e20_lines(got, v, n, per), nw = 0;
+    for (size_t i = 0; i < n; i++) {
+        nw += (size_t)snprintf(want + nw, 32, "%20.12E", v[i]);
+        if ((i + 1) % per == 0 || i + 1 == n)
+            want[nw++] = '\n';
+    }
+    if (ng == nw && memcmp(got, want, ng) == 0)
+        return 0;
+    /* the first number that differs */
+    for (size_t i = 0; i < n; i++) {
+        char a[32], b[32];
+        ema_format_e20_lines(a, &v[i], 1, 1);
+        snprintf(b, sizeof b, "%20.12E\n", v[i]);
+        if (strncmp(a, b, strlen(b)) != 0) {
+            print_error("%a (%.17g): \"%.21s\", printf \"%s\"\n", v[i], v[i], a, b);
+            break;
+        }
+    }
+    return 1;
+}
+
+static void e20_lines_match_printf(void **state)
+{
+    (void)state;
+    enum { CH = 4096 };
+    uint64_t rng = 0xD1B54A32D192ED03ULL;
+    double *v = malloc(CH * sizeof *v);
+    char *got = malloc(CH * 22 + 1), *want = malloc(CH * 22 + 64);
+    assert_non_null(v);
+    assert_non_null(got);
+    assert_non_null(want);
+    size_t nv = 0, bad = 0, total = 0;
+    const size_t pers[] = {4, 1, 3};
+#define PUT(x)                                                                                     \
+    do {                                                                                           \
+        v[nv++] = (x);                                                                             \
+        if (nv == CH) {                                                                            \
+            bad += e20_lines_vs_printf(v, nv, pers[total / CH % 3], got, want);                    \
+            total += nv;                                                                           \
+            nv = 0;                                                                                \
+        }                                                                                          \
+    } while (0)
+    for (int i = 0; i < 1500000; i++) {
+        double u = ema_test_rand(&rng) * 2 - 1, w = ema_test_rand(&rng);
+        /* mostly the decades of FRFs and coherence, some far out */
+        double ex = i % 8 ? floor(w * 30 - 15) : floor(w * 600 - 300);
+        PUT(u * pow(10.0, ex));
+    }
+    for (int e = -30; e <= 30; e++) {
+        double p = pow(10.0, e);
+        PUT(p);
+        PUT(-p);
+        PUT(nextafter(p, 0.0));
+        PUT(nextafter(p, INFINITY));
+        PUT(-nextafter(p, 0.0));
+    }
+    for (int i = 0; i < 200000; i++) {
+        double m = floor(1e12 + ema_test_rand(&rng) * 9e12);
+        int j = (int)(ema_test_rand(&rng) * 40) - 16;
+        double t = (m + 0.5) / pow(10.0, j);
+        PUT(t);
+        PUT(nextafter(t, 0.0));
+        PUT(-nextafter(t, INFINITY));
+        /* just below a decade: rounds up into the next one */
+        PUT((1e13 - 0.5 + ema_test_rand(&rng)) / pow(10.0, j));
+        /* an exact tie of a 13-digit integer scaled by a power of two */
+        PUT((m + 0.5) * ldexp(1.0, (int)(ema_test_rand(&rng) * 20) - 10));
+    }
+    const double special[] = {0.0, -0.0, DBL_MIN, -DBL_MIN, DBL_TRUE_MIN, 4e-320, DBL_MAX,
+                              -DBL_MAX, INFINITY, -INFINITY, NAN, 1e-10, 9.99999999999995e-11,
+                              9.9999999999995e12, 9.99999999999949e12, 1e13, 1e14, 0.5, 1.5,
+                              2.5, 123456789012.5, 1234567.25};
+    for (size_t i = 0; i < sizeof special / sizeof special[0]; i++) {
+        PUT(special[i]);
+        PUT(nextafter(special[i], INFINITY));
+        PUT(nextafter(special[i], -INFINITY));
+    }
+    if (nv) {
+        bad += e20_lines_vs_printf(v, nv, 4, got, want);
+        total += nv;
+    }
+#undef PUT
+    print_message("# %zu numbers in lines of %%20.12E, %zu blocks of %d differ from printf\n",
+                  total, bad, CH);
+    assert_int_equal(bad, 0);
+    free(v);
+    free(got);
+    free(want);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1221,6 +1321,7 @@ int main(void)
         cmocka_unit_test(binary_byte_count_of_other_writers),
         cmocka_unit_test(binary_single_both_orders),
         cmocka_unit_test(ascii_quirks),
+        cmocka_unit_test(e20_lines_match_printf),
         cmocka_unit_test(malformed_input_rejected),
         cmocka_unit_test(malformed_binary_rejected),
         cmocka_unit_test(truncations_and_corruptions_never_crash),

@@ -38,4 +38,9 @@ int ema_format_e(char *buf, size_t cap, double v, int width, int prec);
  * written. */
 size_t ema_format_e_row(char *buf, const double *v, size_t n, int width, int prec);
 
+/* v[0 .. n) as by ema_format_e with width 20 and precision 12 (the UFF double layout), per_line
+ * numbers to a line, every line ended by '\n' (the last one too), into buf (room for 21 n + 1
+ * characters). Returns the characters written. */
+size_t ema_format_e20_lines(char *buf, const double *v, size_t n, size_t per_line);
+
 #endif

@@ -172,13 +172,11 @@ static void put_values(text_out *t, const ema_uff_58 *r, size_t per, size_t tota
         if (col)
             put_nl(t);
     } else if (r->even) {
-        /* four E20.12 numbers per line, a line at a time */
-        for (size_t i = 0; i < total; i += 4) {
-            size_t m = total - i < 4 ? total - i : 4;
-            char *o = text_room(t, 4 * 20 + 2);
-            size_t k = ema_format_e_row(o, r->y + i, m, 20, 12);
-            o[k] = '\n';
-            t->n += k + 1;
+        /* four E20.12 numbers per line, up to 1024 lines at a time */
+        for (size_t i = 0; i < total; i += 4096) {
+            size_t m = total - i < 4096 ? total - i : 4096;
+            char *o = text_room(t, 21 * 4096 + 1);
+            t->n += ema_format_e20_lines(o, r->y + i, m, 4);
         }
     } else if (!cplx) {
         for (size_t i = 0; i < r->n; i++) {

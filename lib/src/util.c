@@ -456,8 +456,66 @@ static EMA_ALWAYS_INLINE int format_e_fast(char *buf, double v, int width, int p
 #endif
 }
 
+/* The UFF double layout "%20.12E" of v into o (20 characters, no terminator) where its
+ * exponent is -10 .. 14 (two exponent digits, one or two blanks in front), on the argument of
+ * e_digits with one change: when the first scaling gives 14 digits (the exponent estimate one
+ * too low), the second uses the next power down at once; and a 13-digit result that rounds up to
+ * 10^13 is 10^12 with the next exponent (the exact value is then within half a unit of 10^13,
+ * nowhere near a tie one digit up). Returns 20, or 0 when the caller must take the general path
+ * (other exponents, zeros, subnormals, ties and near-estimates to decide exactly). */
+static EMA_ALWAYS_INLINE int put_e20_12(char *o, double v)
+{
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0
+    (void)o, (void)v;
+    return 0;
+#else
+    uint64_t u;
+    memcpy(&u, &v, sizeof u);
+    int be = (int)(u >> 52) & 0x7ff;
+    int e = (((be - 1023 + 4096) * 1233) >> 12) - 1233;
+    unsigned k = (unsigned)(12 - e);
+    if (k > 22 || be == 0)
+        return 0;
+    double a = fabs(v), s = a * p10[k];
+    if (s >= 1e13) {
+        if (k == 0)
+            return 0;
+        e++;
+        s = a * p10[k - 1];
+    }
+    int64_t t = (int64_t)s;
+    double f = s - (double)t;
+    if (f == 0.5 || t < INT64_C(1000000000000))
+        return 0;
+    t += f > 0.5;
+    if (t == INT64_C(10000000000000))
+        t = INT64_C(1000000000000), e++;
+    uint64_t d = (uint64_t)t;
+    o[0] = ' ';
+    o[1] = (char)(' ' + ('-' - ' ') * (int)(u >> 63));
+    /* 13 digits = 1 + 2 + 2 + 8, as in format_e_fast */
+    uint64_t hi = d / 100000000u;
+    uint64_t y = hi * UINT64_C(450359962738);
+    o[2] = (char)('0' + (y >> FRAC_BITS));
+    o[3] = '.';
+    y = (y & FRAC_MASK) * 100;
+    y = put_pair(o + 4, y);
+    put_pair(o + 6, y);
+    put_8(o + 8, (uint32_t)(d - 100000000u * hi));
+    int ae = e < 0 ? -e : e;
+    o[16] = 'E';
+    o[17] = e < 0 ? '-' : '+';
+    memcpy(o + 18, digit_pairs + 2 * ae, 2);
+    return 20;
+#endif
+}
+
 int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
 {
+    if (width == 20 && prec == 12 && cap > 20 && put_e20_12(buf, v)) {
+        buf[20] = '\0';
+        return 20;
+    }
     if (cap > (size_t)e_room(width, prec)) {
         int n = format_e_fast(buf, v, width, prec);
         if (n > 0) {
@@ -466,6 +524,24 @@ int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
         }
     }
     return snprintf(buf, cap, "%*.*E", width, prec, v);
+}
+
+size_t ema_format_e20_lines(char *buf, const double *v, size_t n, size_t per_line)
+{
+    size_t k = 0, col = 0;
+    for (size_t i = 0; i < n; i++) {
+        int m = put_e20_12(buf + k, v[i]);
+        if (m == 0)
+            m = format_e_fast(buf + k, v[i], 20, 12);
+        if (m <= 0)
+            m = snprintf(buf + k, 21, "%20.12E", v[i]);
+        k += (size_t)m;
+        if (++col == per_line || i + 1 == n) {
+            buf[k++] = '\n';
+            col = 0;
+        }
+    }
+    return k;
 }
 
 /* Several numbers in a row: the same text as ema_format_e for each, with one case per layout so
