@@ -172,6 +172,70 @@ static void known_resonances_and_coherence(void **state)
     ema_campaign_free(c);
 }
 
+/* Several recordings of one excitation node are summed in campaign order whatever the threads:
+ * the FRFs and coherence of a campaign whose first recording holds six hits (the five recordings
+ * and the first again, back to back) and then the five and four of them again are the same to
+ * the bit with 1 to 4 threads, each run several times. The long first recording is finished
+ * after the next ones: added in the order the workers finish, the sums would differ in their
+ * last bits. */
+static void same_sums_whatever_the_threads(void **state)
+{
+    (void)state;
+    char files[5][512], camp[512], longf[512];
+    const char *fp[10];
+    ema_recording *r[5];
+    for (int k = 0; k < 5; k++) {
+        char rel[64];
+        snprintf(rel, sizeof rel, "impact-siso/impact_%d.wav", k + 1);
+        ema_test_data(files[k], sizeof files[k], rel);
+        fp[1 + k] = files[k];
+        if (k < 4)
+            fp[6 + k] = files[k];
+        r[k] = load(k + 1);
+    }
+    size_t n = r[0]->n_frames;
+    double *inter = malloc(12 * n * sizeof *inter);
+    assert_non_null(inter);
+    for (int h = 0; h < 6; h++)
+        for (size_t k = 0; k < n; k++) {
+            inter[2 * (h * n + k)] = r[h % 5]->data[k];
+            inter[2 * (h * n + k) + 1] = r[h % 5]->data[n + k];
+        }
+    snprintf(longf, sizeof longf, "%s/six-hits.wav", tmpdir);
+    write_wav(longf, inter, 6 * n, 2, 25600);
+    free(inter);
+    for (int k = 0; k < 5; k++)
+        ema_recording_free(r[k]);
+    fp[0] = longf;
+    snprintf(camp, sizeof camp, "%s/one-node.json", tmpdir);
+    write_campaign(camp, fp, 10);
+    ema_campaign *c;
+    ema_error err;
+    assert_int_equal(ema_campaign_read(camp, &c, &err), EMA_OK);
+    ema_frf_run_options o;
+    ema_frf_run_options_default(&o);
+    o.n_threads = 1;
+    ema_frf_set *ref;
+    assert_int_equal(ema_frf_run(c, &o, &ref, NULL, &err), EMA_OK);
+    size_t nv = ref->n_freq * ref->n_frf, differ = 0, runs = 0;
+    for (int nt = 2; nt <= 4; nt++)
+        for (int rep = 0; rep < 6; rep++) {
+            o.n_threads = nt;
+            ema_frf_set *set;
+            assert_int_equal(ema_frf_run(c, &o, &set, NULL, &err), EMA_OK);
+            assert_int_equal(set->n_freq * set->n_frf, nv);
+            differ += memcmp(set->h, ref->h, nv * sizeof *set->h) != 0 ||
+                      memcmp(set->coherence, ref->coherence, nv * sizeof *set->coherence) != 0;
+            runs++;
+            ema_frf_set_free(set);
+        }
+    print_message("# %zu runs with 2 to 4 threads, %zu differ from the run with one\n", runs,
+                  differ);
+    assert_int_equal(differ, 0);
+    ema_frf_set_free(ref);
+    ema_campaign_free(c);
+}
+
 static void spoiled_hits_rejected_with_reason(void **state)
 {
     (void)state;
@@ -403,6 +467,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(known_resonances_and_coherence),
+        cmocka_unit_test(same_sums_whatever_the_threads),
         cmocka_unit_test(spoiled_hits_rejected_with_reason),
         cmocka_unit_test(response_offset_is_removed),
         cmocka_unit_test(defaults_from_the_data),

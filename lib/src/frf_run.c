@@ -28,7 +28,10 @@
 typedef struct {
     double *gff;                 /* nl: sum of |F|^2 over the node's accepted hits */
     size_t count;                /* accepted hits */
+    size_t n_rec;                /* recordings of the node */
+    size_t merged;               /* of which added to the sums (or passed over: not accepted) */
     pthread_mutex_t lock;
+    pthread_cond_t turn;         /* merged has changed, or the run has failed */
 } node_sums;
 
 typedef struct {
@@ -64,6 +67,7 @@ typedef struct {
     size_t n_groups;
     int *group_node;
     size_t *rec_group;
+    size_t *rec_pos;             /* a recording's place among its node's (in campaign order) */
     node_sums *node;             /* per excitation node */
     double *node_gff;            /* n_groups x nl: the nodes' gff arrays */
     ema_frf_set *acc;            /* nl lines x (node, response): h sums X conj(F), coherence sums
@@ -90,10 +94,15 @@ typedef struct {
     size_t *filled;              /* per block: frames from the start that may be non-zero */
     void *arena;                 /* the blocks, spectra and sums below point into it */
     /* the sums of the recording being processed (small enough to stay in cache over its hits;
-     * the first accepted hit sets them): nl lines, then nl x nr */
+     * the first accepted hit sets them): nl lines, then nl x nr; the worker's own arrays, or the
+     * node's in the output set when the recording is its node's only one (direct) */
     double *gff;
     double complex *gxf;
     double *gxx;
+    double *own_gff;
+    double complex *own_gxf;
+    double *own_gxx;
+    int direct;
     size_t count;
 } worker_ws;
 
@@ -127,6 +136,13 @@ static void record_failure(run_ctx *x, size_t rec, const ema_error *e)
     }
     x->failed = 1;
     pthread_mutex_unlock(&x->lock);
+    /* nobody waits for a turn in a run that has failed (see node_turn) */
+    if (x->node)
+        for (size_t g = 0; g < x->n_groups; g++) {
+            pthread_mutex_lock(&x->node[g].lock);
+            pthread_cond_broadcast(&x->node[g].turn);
+            pthread_mutex_unlock(&x->node[g].lock);
+        }
 }
 
 static void record_nodata(run_ctx *x, size_t rec, const ema_error *e)
@@ -199,9 +215,9 @@ static ema_status worker_blocks(run_ctx *x, worker_ws *w, ema_error *err)
     w->spec = (fftw_complex *)p;
     w->F = (fftw_complex *)(p + b_sp);
     p += 2 * b_sp;
-    w->gff = (double *)p;
-    w->gxf = (double complex *)(p + b_gff);
-    w->gxx = (double *)(p + b_gff + nr * b_gxf);
+    w->gff = w->own_gff = (double *)p;
+    w->gxf = w->own_gxf = (double complex *)(p + b_gff);
+    w->gxx = w->own_gxx = (double *)(p + b_gff + nr * b_gxf);
     return EMA_OK;
 }
 
@@ -570,35 +586,45 @@ static size_t block_span(const run_ctx *x, ema_hit *hits, size_t h, size_t nh, s
     return span;
 }
 
-/* Add a recording's sums (w) to its node's, in the output set's arrays; a node's first recording
- * is copied (the arrays are not read), under the node's lock (two recordings of one node may be
- * processed at once). */
-static void merge_recording(run_ctx *x, const worker_ws *w, size_t g)
+/* Recording i's sums (w; ok = 0: it has none) into its node's, in the output set's arrays, in
+ * campaign order whatever the order in which the workers finish (so that the sums, added in one
+ * order, are the same to the bit for any number of threads): a recording waits for the turn of
+ * its place among its node's recordings, unless the run has failed. The node's first recording
+ * with sums is copied (the arrays are not read before); a node's only recording has summed in
+ * place (direct). Under the node's lock. */
+static void node_turn(run_ctx *x, const worker_ws *w, size_t i, int ok)
 {
-    size_t nl = x->nl, nr = x->nr;
+    size_t nl = x->nl, nr = x->nr, g = x->rec_group[i];
     node_sums *ns = &x->node[g];
     pthread_mutex_lock(&ns->lock);
-    int first = ns->count == 0;
-    if (first)
-        memcpy(ns->gff, w->gff, nl * sizeof *ns->gff);
-    else
-        for (size_t k = 0; k < nl; k++)
-            ns->gff[k] += w->gff[k];
-    for (size_t j = 0; j < nr; j++) {
-        size_t col = g * nr + j;
-        double complex *h = x->acc->h + col * nl;
-        double *c = x->acc->coherence + col * nl;
-        const double complex *a = w->gxf + j * nl;
-        const double *b = w->gxx + j * nl;
-        if (first) {
-            memcpy(h, a, nl * sizeof *h);
-            memcpy(c, b, nl * sizeof *c);
-        } else {
+    while (ns->merged != x->rec_pos[i] && !x->failed)
+        pthread_cond_wait(&ns->turn, &ns->lock);
+    if (ok && !w->direct) {
+        int first = ns->count == 0;
+        if (first)
+            memcpy(ns->gff, w->gff, nl * sizeof *ns->gff);
+        else
             for (size_t k = 0; k < nl; k++)
-                h[k] += a[k], c[k] += b[k];
+                ns->gff[k] += w->gff[k];
+        for (size_t j = 0; j < nr; j++) {
+            size_t col = g * nr + j;
+            double complex *h = x->acc->h + col * nl;
+            double *c = x->acc->coherence + col * nl;
+            const double complex *a = w->gxf + j * nl;
+            const double *b = w->gxx + j * nl;
+            if (first) {
+                memcpy(h, a, nl * sizeof *h);
+                memcpy(c, b, nl * sizeof *c);
+            } else {
+                for (size_t k = 0; k < nl; k++)
+                    h[k] += a[k], c[k] += b[k];
+            }
         }
     }
-    ns->count += w->count;
+    if (ok)
+        ns->count += w->count;
+    ns->merged++;
+    pthread_cond_broadcast(&ns->turn);
     pthread_mutex_unlock(&ns->lock);
 }
 
@@ -624,6 +650,18 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
     rep->n_found = n_found;
     size_t accepted = 0;
     w->count = 0;
+    /* a node's only recording sums into the node's arrays directly */
+    size_t g = x->rec_group[i];
+    w->direct = x->node[g].n_rec == 1;
+    if (w->direct) {
+        w->gff = x->node[g].gff;
+        w->gxf = x->acc->h + g * x->nr * x->nl;
+        w->gxx = x->acc->coherence + g * x->nr * x->nl;
+    } else {
+        w->gff = w->own_gff;
+        w->gxf = w->own_gxf;
+        w->gxx = w->own_gxx;
+    }
     double rest[MAX_HITS * 64], *restp = rest, noise[64], *noisep = noise;
     if (x->nr > 64) {
         restp = ema_calloc(MAX_HITS * x->nr, sizeof *restp);
@@ -667,19 +705,21 @@ static ema_status process_recording(run_ctx *x, worker_ws *w, size_t i, ema_erro
         return ema_fail(err, EMA_ENODATA, "%s: no accepted hit (%zu found: %s)", rs->file,
                         n_found, why);
     }
-    merge_recording(x, w, x->rec_group[i]);
     return EMA_OK;
 }
 
-/* After processing recording i (status st, detail in err): note it; 1 when the run must stop. */
-static int finish_recording(run_ctx *x, size_t i, ema_status st, const ema_error *err)
+/* After processing recording i (status st, detail in err): its sums into its node's, and note
+ * it; 1 when the run must stop. */
+static int finish_recording(run_ctx *x, const worker_ws *w, size_t i, ema_status st,
+                            const ema_error *err)
 {
+    if (st && st != EMA_ENODATA)
+        record_failure(x, i, err);
+    node_turn(x, w, i, st == EMA_OK);
     if (st == EMA_ENODATA)
         record_nodata(x, i, err);
-    else if (st) {
-        record_failure(x, i, err);
+    else if (st)
         return 1;
-    }
     size_t d = atomic_fetch_add(&x->done, 1) + 1;
     if (x->opt->progress)
         x->opt->progress(x->opt->progress_ctx, d, x->c->n_recordings);
@@ -697,7 +737,7 @@ static void work_loop(run_ctx *x, worker_ws *w)
         ema_status st = load_recording(x, i, &w->rb, &err);
         if (!st)
             st = process_recording(x, w, i, &err);
-        if (finish_recording(x, i, st, &err))
+        if (finish_recording(x, w, i, st, &err))
             break;
     }
 }
@@ -1054,7 +1094,7 @@ static ema_status alloc_sums(run_ctx *x, ema_error *err)
     if (st)
         return st;
     /* the arrays of the output set, written by the first recording of each node before they are
-     * read (merge_recording), in huge pages where the system has them */
+     * read (node_turn), in huge pages where the system has them */
     size_t n = x->nl * x->n_groups * x->nr;
     if (n > SIZE_MAX / sizeof *x->acc->h)
         return ema_fail(err, EMA_ENOMEM, "out of memory");
@@ -1073,8 +1113,11 @@ static ema_status alloc_sums(run_ctx *x, ema_error *err)
     if (!x->node_gff)
         return ema_fail(err, EMA_ENOMEM, "out of memory");
     memset(x->node_gff, 0, x->n_groups * x->nl * sizeof(double));
+    for (size_t i = 0; i < x->c->n_recordings; i++)
+        x->rec_pos[i] = x->node[x->rec_group[i]].n_rec++;
     for (size_t g = 0; g < x->n_groups; g++) {
         pthread_mutex_init(&x->node[g].lock, NULL);
+        pthread_cond_init(&x->node[g].turn, NULL);
         x->node[g].gff = x->node_gff + g * x->nl;
     }
     return EMA_OK;
@@ -1130,8 +1173,10 @@ static void free_ctx(run_ctx *x)
         ema_fftw_unlock();
     }
     if (x->node && x->node_gff)
-        for (size_t g = 0; g < x->n_groups; g++)
+        for (size_t g = 0; g < x->n_groups; g++) {
             pthread_mutex_destroy(&x->node[g].lock);
+            pthread_cond_destroy(&x->node[g].turn);
+        }
     free(x->node);
     free(x->node_gff);
     ema_frf_set_free(x->acc);
@@ -1143,6 +1188,7 @@ static void free_ctx(run_ctx *x)
     free(x->we);
     free(x->group_node);
     free(x->rec_group);
+    free(x->rec_pos);
     free(x->resp_col);
     free(x->resp_factor);
     free(x->diff_order);
@@ -1254,12 +1300,13 @@ static ema_status run_once(const ema_campaign *c, const ema_frf_run_options *opt
     x.resp_factor = ema_calloc(x.nr, sizeof *x.resp_factor);
     x.diff_order = ema_calloc(x.nr, sizeof *x.diff_order);
     x.rec_group = ema_calloc(c->n_recordings, sizeof *x.rec_group);
+    x.rec_pos = ema_calloc(c->n_recordings, sizeof *x.rec_pos);
     x.group_node = ema_calloc(c->n_recordings, sizeof *x.group_node);
     ema_frf_report *rep = ema_calloc(1, sizeof *rep);
     if (rep)
         rep->recordings = ema_calloc(c->n_recordings, sizeof *rep->recordings);
-    if (!x.resp_col || !x.resp_factor || !x.diff_order || !x.rec_group || !x.group_node || !rep ||
-        !rep->recordings) {
+    if (!x.resp_col || !x.resp_factor || !x.diff_order || !x.rec_group || !x.rec_pos ||
+        !x.group_node || !rep || !rep->recordings) {
         ema_frf_report_free(rep);
         free_ctx(&x);
         return ema_fail(err, EMA_ENOMEM, "out of memory");
@@ -1334,7 +1381,7 @@ static ema_status run_once(const ema_campaign *c, const ema_frf_run_options *opt
         ema_error e0;
         ema_error_clear(&e0);
         ema_status s0 = process_recording(&x, &w0, 0, &e0);
-        if (!finish_recording(&x, 0, s0, &e0))
+        if (!finish_recording(&x, &w0, 0, s0, &e0))
             work_loop(&x, &w0);
     }
     for (int t = 0; t < started; t++)
