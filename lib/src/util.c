@@ -456,6 +456,16 @@ static EMA_ALWAYS_INLINE int format_e_fast(char *buf, double v, int width, int p
 #endif
 }
 
+/* "E-11" .. "E+14": the exponents of put_e20_12 */
+static const char e20_exponents[26][4] = {
+    {'E', '-', '1', '1'}, {'E', '-', '1', '0'}, {'E', '-', '0', '9'}, {'E', '-', '0', '8'},
+    {'E', '-', '0', '7'}, {'E', '-', '0', '6'}, {'E', '-', '0', '5'}, {'E', '-', '0', '4'},
+    {'E', '-', '0', '3'}, {'E', '-', '0', '2'}, {'E', '-', '0', '1'}, {'E', '+', '0', '0'},
+    {'E', '+', '0', '1'}, {'E', '+', '0', '2'}, {'E', '+', '0', '3'}, {'E', '+', '0', '4'},
+    {'E', '+', '0', '5'}, {'E', '+', '0', '6'}, {'E', '+', '0', '7'}, {'E', '+', '0', '8'},
+    {'E', '+', '0', '9'}, {'E', '+', '1', '0'}, {'E', '+', '1', '1'}, {'E', '+', '1', '2'},
+    {'E', '+', '1', '3'}, {'E', '+', '1', '4'}};
+
 /* The UFF double layout "%20.12E" of v into o (20 characters, no terminator) where its
  * exponent is -10 .. 14 (two exponent digits, one or two blanks in front), on the argument of
  * e_digits with one change: when the first scaling gives 14 digits (the exponent estimate one
@@ -473,8 +483,9 @@ static EMA_ALWAYS_INLINE int put_e20_12(char *o, double v)
     memcpy(&u, &v, sizeof u);
     int be = (int)(u >> 52) & 0x7ff;
     int e = (((be - 1023 + 4096) * 1233) >> 12) - 1233;
+    /* zeros, subnormals (e < -300), infinities and NaN (e > 300) fall outside too */
     unsigned k = (unsigned)(12 - e);
-    if (k > 22 || be == 0)
+    if (k > 22)
         return 0;
     double a = fabs(v), s = a * p10[k];
     if (s >= 1e13) {
@@ -491,8 +502,7 @@ static EMA_ALWAYS_INLINE int put_e20_12(char *o, double v)
     if (t == INT64_C(10000000000000))
         t = INT64_C(1000000000000), e++;
     uint64_t d = (uint64_t)t;
-    o[0] = ' ';
-    o[1] = (char)(' ' + ('-' - ' ') * (int)(u >> 63));
+    memcpy(o, u >> 63 ? " -" : "  ", 2);
     /* 13 digits = 1 + 2 + 2 + 8, as in format_e_fast */
     uint64_t hi = d / 100000000u;
     uint64_t y = hi * UINT64_C(450359962738);
@@ -502,10 +512,7 @@ static EMA_ALWAYS_INLINE int put_e20_12(char *o, double v)
     y = put_pair(o + 4, y);
     put_pair(o + 6, y);
     put_8(o + 8, (uint32_t)(d - 100000000u * hi));
-    int ae = e < 0 ? -e : e;
-    o[16] = 'E';
-    o[17] = e < 0 ? '-' : '+';
-    memcpy(o + 18, digit_pairs + 2 * ae, 2);
+    memcpy(o + 16, e20_exponents[e + 11], 4);
     return 20;
 #endif
 }
@@ -526,16 +533,30 @@ int ema_format_e(char *buf, size_t cap, double v, int width, int prec)
     return snprintf(buf, cap, "%*.*E", width, prec, v);
 }
 
+/* One number of ema_format_e20_lines. */
+static EMA_ALWAYS_INLINE size_t put_e20_any(char *o, double v)
+{
+    int m = put_e20_12(o, v);
+    if (m == 0)
+        m = format_e_fast(o, v, 20, 12);
+    if (m <= 0)
+        m = snprintf(o, 21, "%20.12E", v);
+    return (size_t)m;
+}
+
 size_t ema_format_e20_lines(char *buf, const double *v, size_t n, size_t per_line)
 {
-    size_t k = 0, col = 0;
-    for (size_t i = 0; i < n; i++) {
-        int m = put_e20_12(buf + k, v[i]);
-        if (m == 0)
-            m = format_e_fast(buf + k, v[i], 20, 12);
-        if (m <= 0)
-            m = snprintf(buf + k, 21, "%20.12E", v[i]);
-        k += (size_t)m;
+    size_t k = 0, i = 0;
+    if (per_line == 4)
+        for (; i + 4 <= n; i += 4) {
+            k += put_e20_any(buf + k, v[i]);
+            k += put_e20_any(buf + k, v[i + 1]);
+            k += put_e20_any(buf + k, v[i + 2]);
+            k += put_e20_any(buf + k, v[i + 3]);
+            buf[k++] = '\n';
+        }
+    for (size_t col = 0; i < n; i++) {
+        k += put_e20_any(buf + k, v[i]);
         if (++col == per_line || i + 1 == n) {
             buf[k++] = '\n';
             col = 0;
