@@ -1257,17 +1257,24 @@ static void coherence_report(run_ctx *x, const ema_frf_set *set)
 {
     ema_frf_report *rep = x->report;
     size_t nl = set->n_freq, nr = x->nr;
+    /* the lines in the band: one run of them, the frequency growing with the line */
+    size_t k0 = nl, k1 = 0;
+    for (size_t k = 0; k < nl; k++) {
+        double f = ema_frf_set_freq(set, k);
+        if (f > 0 && f >= rep->band_lo_hz - 1e-9 && f <= rep->band_hi_hz + 1e-9) {
+            k0 = k < k0 ? k : k0;
+            k1 = k + 1;
+        }
+    }
     for (size_t i = 0; i < x->c->n_recordings; i++) {
         size_t g = x->rec_group[i];
         int enough = x->node[g].count >= 2;
         double m = INFINITY;
         for (size_t j = 0; j < nr; j++) {
             double mj = INFINITY;
-            for (size_t k = 0; k < nl; k++) {
-                double f = ema_frf_set_freq(set, k);
-                if (f > 0 && f >= rep->band_lo_hz - 1e-9 && f <= rep->band_hi_hz + 1e-9)
-                    mj = fmin(mj, set->coherence[k + (g * nr + j) * nl]);
-            }
+            const double *coh = set->coherence + (g * nr + j) * nl;
+            for (size_t k = k0; k < k1; k++)
+                mj = coh[k] < mj ? coh[k] : mj; /* fmin(mj, coh[k]): a NaN is passed over */
             if (j < 16)
                 rep->recordings[i].min_coherence_resp[j] = enough && isfinite(mj) ? mj : NAN;
             m = fmin(m, mj);

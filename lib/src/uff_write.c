@@ -15,6 +15,10 @@
 #include "ema/uff.h"
 #include "internal.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 /* What a UFF file is written through: one buffer for the whole file, handed to fwrite every
  * 256 KiB, headers, numbers and binary records alike. */
 #define TEXT_OUT_BYTES (256u * 1024u)
@@ -153,6 +157,32 @@ static void put_le(text_out *t, const double *v, size_t n, int single)
             t->n += 8;
         }
     }
+}
+
+/* Are v[0..n) all finite? v - v is +0 exactly for a finite v, NaN otherwise: the bits of every
+ * difference are or-ed (two at a time with SSE2). */
+static int all_finite(const double *v, size_t n)
+{
+    size_t i = 0;
+    uint64_t acc = 0;
+#if defined(__SSE2__)
+    __m128d a0 = _mm_setzero_pd(), a1 = _mm_setzero_pd();
+    for (; i + 4 <= n; i += 4) {
+        __m128d x0 = _mm_loadu_pd(v + i), x1 = _mm_loadu_pd(v + i + 2);
+        a0 = _mm_or_pd(a0, _mm_sub_pd(x0, x0));
+        a1 = _mm_or_pd(a1, _mm_sub_pd(x1, x1));
+    }
+    a0 = _mm_or_pd(a0, a1);
+    if (_mm_movemask_epi8(_mm_cmpeq_epi32(_mm_castpd_si128(a0), _mm_setzero_si128())) != 0xffff)
+        return 0;
+#endif
+    for (; i < n; i++) {
+        double d = v[i] - v[i];
+        uint64_t u;
+        memcpy(&u, &d, sizeof u);
+        acc |= u;
+    }
+    return acc == 0;
 }
 
 /* Record 12 in ASCII, in the layouts of docs/uff.md. */
@@ -346,7 +376,9 @@ ema_status ema_uff_write_frf_set(const char *path, const ema_frf_set *set, int b
     if ((int)set->type < 0 || (int)set->type > 2)
         return ema_fail(err, EMA_EINVAL, "%s: unknown FRF type %d", path, (int)set->type);
     size_t nv = set->n_freq * set->n_frf;
-    for (size_t i = 0; i < nv; i++) {
+    int finite = all_finite((const double *)set->h, 2 * nv) &&
+                 (!set->coherence || all_finite(set->coherence, nv));
+    for (size_t i = 0; i < nv && !finite; i++) {
         if (!isfinite(creal(set->h[i])) || !isfinite(cimag(set->h[i])))
             return ema_fail(err, EMA_EINVAL, "%s: FRF %zu, line %zu is NaN or Inf", path,
                             i / set->n_freq + 1, i % set->n_freq + 1);
