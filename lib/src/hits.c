@@ -143,8 +143,11 @@ static double copy_vec(const double *x, size_t st, size_t n, double m, double s,
 #define copy_vec copy_scalar
 #endif
 
-/* Frames of the force tested at once for the quiet part between hits. */
+/* Frames of the force tested at once for the quiet part between hits, and how many such runs
+ * keep their largest magnitude from the first pass (on the stack; later ones are measured again
+ * when needed). */
 #define QUIET_RUN 64
+#define QUIET_KEPT 2048
 
 static double fold(ema_extreme *e, const double *x, size_t st, size_t n,
                    double (*maxf)(const double *, size_t, size_t))
@@ -249,7 +252,16 @@ ema_status ema_hits_find_strided(const double *force, size_t st, double scale, s
     *n_found = 0;
     if (!(fs_hz > 0) || n == 0)
         return ema_fail(err, EMA_EINVAL, "empty force signal");
-    double fpeak = max_abs_vec(force, st, n);
+    /* the largest magnitude of every QUIET_RUN frames (of the first QUIET_KEPT such runs): the
+     * largest of all, and where the force is quiet between hits */
+    double run_max[QUIET_KEPT], fpeak = 0;
+    for (size_t q = 0; q * QUIET_RUN < n; q++) {
+        size_t len = n - q * QUIET_RUN < QUIET_RUN ? n - q * QUIET_RUN : QUIET_RUN;
+        double m = max_abs_vec(force + q * QUIET_RUN * st, st, len);
+        if (q < QUIET_KEPT)
+            run_max[q] = m;
+        fpeak = m > fpeak ? m : fpeak;
+    }
     if (!(fpeak > 0))
         return ema_fail(err, EMA_ENODATA, "force channel is zero everywhere: no hit");
     double thr = p->trigger_level * fpeak;
@@ -260,11 +272,21 @@ ema_status ema_hits_find_strided(const double *force, size_t st, double scale, s
     double last_width = 0;
     int have_last = 0;
     while (k < n) {
-        /* the quiet part between hits: QUIET_RUN samples per test */
-        while (k + QUIET_RUN <= n && max_abs_vec(force + k * st, st, QUIET_RUN) < thr)
-            k += QUIET_RUN;
-        while (k < n && fabs(force[k * st]) < thr)
-            k++;
+        /* the quiet part between hits: a run of QUIET_RUN frames at a time from a run's start */
+        while (k < n) {
+            size_t q = k / QUIET_RUN;
+            if (k % QUIET_RUN == 0 &&
+                (q < QUIET_KEPT ? run_max[q]
+                                : max_abs_vec(force + k * st, st,
+                                              n - k < QUIET_RUN ? n - k : QUIET_RUN)) < thr)
+                k += QUIET_RUN;
+            else if (fabs(force[k * st]) < thr)
+                k++;
+            else
+                break;
+        }
+        if (k > n)
+            k = n;
         if (k >= n)
             break;
         size_t trig = k;
