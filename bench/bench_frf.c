@@ -10,8 +10,8 @@
  * child process, best of 5; the load average of the machine is printed with it. EMA_BENCH_KEEP
  * keeps the campaigns. For instruction counts (valgrind --tool=callgrind), EMA_BENCH_PROFILE=DIR
  * runs the stage (EMA_BENCH_WHAT=stage, the default), the run without writing the UFF (=run),
- * or the floor (=floor, after a run that lists the blocks) once on the kept float WAV campaign in
- * DIR, in this process, with one thread. */
+ * or the floor (=floor, after a run that lists the blocks) once on a kept campaign in DIR (float
+ * WAV or FLAC), in this process, with one thread. */
 #include <complex.h>
 #include <math.h>
 #include <pthread.h>
@@ -350,7 +350,9 @@ static int profile(const char *dir)
         return 1;
     if (floor_only) {
         result f;
-        floor_run(dir, "wav", 1, bl, &f);
+        char flac[600];
+        snprintf(flac, sizeof flac, "%s/T01.flac", dir);
+        floor_run(dir, access(flac, R_OK) == 0 ? "flac" : "wav", 1, bl, &f);
     }
     free(bl);
     return 0;
