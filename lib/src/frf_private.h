@@ -34,10 +34,10 @@ void ema_recbuf_free(ema_recbuf *b);
 void ema_prefault(void *p, size_t bytes);
 
 /* bytes of uninitialised memory (free() releases it) for large arrays that are filled once: from
- * 2 MiB on, aligned to 2 MiB, its whole 2 MiB pages offered to the kernel as huge pages, and
- * prefaulted (ema_prefault), so that a fresh block costs one fault per 2 MiB instead of one per
- * 4 KiB page (much more than the writes themselves in a virtual machine). NULL when out of
- * memory. */
+ * 256 KiB on, rounded up to whole 2 MiB pages, aligned to them, offered to the kernel as huge
+ * pages and prefaulted (ema_prefault), so that a fresh block costs one fault per 2 MiB instead of
+ * one per 4 KiB page (much more than the writes themselves in a virtual machine; a 2 MiB page
+ * costs less than the 64 small pages of 256 KiB there). NULL when out of memory. */
 void *ema_alloc_big(size_t bytes);
 
 /* The largest magnitude of a channel over a span and how many samples have exactly it. */

@@ -46,7 +46,7 @@ void ema_prefault(void *p, size_t bytes)
 
 void *ema_alloc_big(size_t bytes)
 {
-    if (bytes < BIG_ALIGN / 2) {
+    if (bytes < BIG_ALIGN / 8) {
         void *p = malloc(bytes ? bytes : 1);
         if (p)
             ema_prefault(p, bytes);
