@@ -10,6 +10,7 @@
 #include <setjmp.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <cmocka.h>
 
@@ -739,6 +740,81 @@ static void test_decision_thresholds(void **state)
     ema_tire_measured_free(m);
 }
 
+/* A result with the seven extensions fitted: AICc 0 for the baseline, aicc[k] for effect k. */
+static ema_diagnose_result *fake_result(const double *aicc, int best, double noise_pct)
+{
+    ema_diagnose_result *r = calloc(1, sizeof *r);
+    r->n_candidates = EMA_TIRE_EFFECT_COUNT;
+    r->cand = calloc(r->n_candidates, sizeof *r->cand);
+    assert_non_null(r);
+    r->best = best;
+    for (size_t k = 0; k < r->n_candidates; k++) {
+        r->cand[k].effect = (ema_tire_effect)k;
+        r->cand[k].ok = 1;
+        r->cand[k].aicc = k ? aicc[k] : 0.0;
+        if (k && (r->runner_up == 0 || r->cand[k].aicc < r->cand[r->runner_up].aicc))
+            r->runner_up = (int)k;
+    }
+    r->cand[0].noise_pct = noise_pct;
+    r->n_modes = 20;
+    return r;
+}
+
+/* The whole-set check's rule (ema/diagnose.h): wanted when the baseline is kept and an
+ * extension that breaks the axisymmetry ranks first below it, or the baseline leaves a model
+ * error; the whole set's diagnosis is taken when it names such an extension. */
+static void test_whole_set_check(void **state)
+{
+    (void)state;
+    double a[EMA_TIRE_EFFECT_COUNT] = {0, 3, 2, 4, 5, 300, 1, 1};
+    a[EMA_TIRE_EFFECT_SENSOR_MASS] = -5.5;
+    ema_diagnose_result *r = fake_result(a, 0, 0.0);
+    assert_int_equal(ema_diagnose_check_wanted(r), 1);
+    a[EMA_TIRE_EFFECT_SENSOR_MASS] = 2.5; /* the shear coupling first, no model error */
+    a[EMA_TIRE_EFFECT_SIDEWALL_SHEAR] = -4.0;
+    ema_diagnose_result *q = fake_result(a, 0, 0.0);
+    assert_int_equal(ema_diagnose_check_wanted(q), 0);
+    q->cand[0].noise_pct = 0.5;
+    assert_int_equal(ema_diagnose_check_wanted(q), 2);
+    q->best = EMA_TIRE_EFFECT_SIDEWALL_SHEAR; /* an extension named: nothing to check */
+    assert_int_equal(ema_diagnose_check_wanted(q), 0);
+    ema_diagnose_result_free(q);
+    /* the whole set names the sensor mass: its diagnosis is the result */
+    double w[EMA_TIRE_EFFECT_COUNT] = {0, 4, 5, 6, 3, 200, -6, -30.8};
+    ema_diagnose_result *ws = fake_result(w, EMA_TIRE_EFFECT_SENSOR_MASS, 0.0);
+    ws->n_modes = 19;
+    ema_diagnose_result *res = r;
+    ema_diagnose_check_settle(&res, ws);
+    assert_ptr_equal(res, ws);
+    assert_true(res->check.ran && res->check.adopted);
+    assert_int_equal(res->check.reason, 1);
+    assert_int_equal(res->check.effect, EMA_TIRE_EFFECT_SENSOR_MASS);
+    assert_int_equal(res->check.first_n_modes, 20);
+    assert_int_equal(res->check.whole_set_n_modes, 19);
+    assert_float_equal(res->check.first_delta_aicc, -5.5, 1e-12);
+    assert_float_equal(res->check.whole_set_delta_aicc, -30.8, 1e-12);
+    assert_non_null(strstr(res->evidence, "whole set"));
+    ema_diagnose_result_free(res);
+    /* the whole set keeps the baseline: the per-wavenumber result stands, with the record */
+    a[EMA_TIRE_EFFECT_SENSOR_MASS] = -5.5;
+    r = fake_result(a, 0, 0.0);
+    ws = fake_result(w, 0, 0.0);
+    res = r;
+    ema_diagnose_check_settle(&res, ws);
+    assert_ptr_equal(res, r);
+    assert_true(res->check.ran && !res->check.adopted);
+    assert_int_equal(res->check.whole_set_best, EMA_TIRE_EFFECT_NONE);
+    ema_diagnose_result_free(res);
+    /* an extension that keeps the axisymmetry named on the whole set is not taken */
+    r = fake_result(a, 0, 0.0);
+    ws = fake_result(w, EMA_TIRE_EFFECT_SIDEWALL_SHEAR, 0.0);
+    res = r;
+    ema_diagnose_check_settle(&res, ws);
+    assert_ptr_equal(res, r);
+    assert_false(res->check.adopted);
+    ema_diagnose_result_free(res);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -760,6 +836,7 @@ int main(void)
         cmocka_unit_test(test_paper_table),
         cmocka_unit_test(test_cross_validation),
         cmocka_unit_test(test_decision_thresholds),
+        cmocka_unit_test(test_whole_set_check),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -9,6 +9,7 @@
 #include "cli.h"
 #include "ema/campaign.h"
 #include "ema/diagnose.h"
+#include "ema/identify.h"
 #include "ema/uff.h"
 
 static const char *cmd = "diagnose";
@@ -34,7 +35,10 @@ static void usage(FILE *out)
             "                    classified from the shapes; a (family, n) found twice is a\n"
             "                    split doublet; optional per-mode frequency_uncertainty_hz)\n"
             "  --frf FRF.uff     FRFs (UFF 58): rim/tread response level, resonance levels and\n"
-            "                    anti-resonances as further evidence\n"
+            "                    anti-resonances as further evidence; with modes identified per\n"
+            "                    wavenumber, also identified on the whole set when an extension\n"
+            "                    that breaks the axisymmetry ranks first without being named\n"
+            "                    (or the baseline leaves a model error): the whole-set check\n"
             "  --campaign C.json campaign whose points name the parts (tread, sidewall, rim) of\n"
             "                    the FRF nodes\n"
             "  --effects LIST    candidates (default all): sidewall-distributed-mass,\n"
@@ -67,6 +71,53 @@ static void parts_from_campaign(ema_frf_set *set, const ema_campaign *camp)
         if (q && q->part[0])
             snprintf(set->points[i].part, sizeof set->points[i].part, "%s", q->part);
     }
+}
+
+/* The whole-set check (ema/diagnose.h): identify set on the whole set over band_hz, as
+ * `ema modes --no-wavenumber` does, diagnose those modes with the same settings and settle. */
+static void whole_set_check(const char *cmd, const ema_frf_set *set, const double *band_hz,
+                            const ema_diagnose_config *cfg, ema_diagnose_result **res, int quiet)
+{
+    ema_error err;
+    ema_error_clear(&err);
+    ema_identify_config ic = ema_identify_config_default();
+    ic.route = EMA_ROUTE_WHOLE_SET;
+    ic.modal.band_hz[0] = band_hz[0], ic.modal.band_hz[1] = band_hz[1];
+    ema_identify_result ir;
+    memset(&ir, 0, sizeof ir);
+    ema_tire_measured *m2 = NULL;
+    ema_diagnose_frf_evidence ev2;
+    ema_diagnose_result *ws = NULL;
+    int progress = cli_progress_enabled(quiet);
+    if (progress)
+        cli_progress(cmd, "identifying on the whole set");
+    ema_status st = ema_identify(set, &ic, &ir, &err);
+    if (progress)
+        cli_progress_done();
+    if (!st)
+        st = ema_diagnose_measured_from_modes(ir.modes, &cfg->start, &m2, NULL, &err);
+    if (!st) {
+        /* the identification's own uncertainty, by the mode's index as in a modes file */
+        for (size_t i = 0; i < m2->n_modes; i++) {
+            int k = m2->modes[i].order;
+            if (k >= 1 && (size_t)k <= ir.modes->n_modes &&
+                ir.modes->modes[k - 1].frequency_uncertainty_hz > 0)
+                m2->modes[i].frequency_uncertainty_hz =
+                    ir.modes->modes[k - 1].frequency_uncertainty_hz;
+        }
+        st = ema_diagnose_frf_evidence_compute(set, m2, &ev2, &err);
+    }
+    if (!st)
+        st = ema_diagnose_run(m2, &ev2, cfg, &ws, &err);
+    if (st) {
+        char why[256];
+        snprintf(why, sizeof why, "the whole set: %s", ema_error_detail(&err));
+        ema_diagnose_check_failed(*res, why);
+    } else {
+        ema_diagnose_check_settle(res, ws);
+    }
+    ema_tire_measured_free(m2);
+    ema_identify_result_free(&ir);
 }
 
 /* 1 if path (not stdin) starts with '{' after white space: an ema-modes-1 file */
@@ -174,12 +225,16 @@ int cmd_diagnose(int argc, char **argv)
         cfg.start.effect = EMA_TIRE_EFFECT_NONE;
     }
     ema_tire_measured *meas = NULL;
+    int per_wavenumber = 0; /* the measured modes were identified per wavenumber */
+    double band_hz[2] = {0, 0};
     if (is_modes_file(meas_path)) {
         /* identified modes: classified from the shapes, rim modes left out */
         ema_mode_set *ms = NULL;
         if (ema_modes_read(meas_path, &ms, &err))
             return cli_fail(cmd, &err);
         ema_status ms_st = ema_diagnose_measured_from_modes(ms, &cfg.start, &meas, NULL, &err);
+        per_wavenumber = strcmp(ms->route, "wavenumber") == 0;
+        band_hz[0] = ms->band_hz[0], band_hz[1] = ms->band_hz[1];
         ema_mode_set_free(ms);
         if (ms_st == EMA_OK && (ms_st = ema_tire_measured_read_uncertainty(meas, meas_path, &err))) {
             ema_tire_measured_free(meas);
@@ -196,21 +251,18 @@ int cmd_diagnose(int argc, char **argv)
     ema_diagnose_frf_evidence ev;
     int have_ev = 0;
     ema_diagnose_result *res = NULL;
+    ema_frf_set *set = NULL;
     if (frf_path) {
-        ema_frf_set *set = NULL;
         if (cli_read_frf_set(cmd, frf_path, &set, &err))
             goto fail;
         if (camp_path) {
             ema_campaign *camp = NULL;
-            if (ema_campaign_read(camp_path, &camp, &err)) {
-                ema_frf_set_free(set);
+            if (ema_campaign_read(camp_path, &camp, &err))
                 goto fail;
-            }
             parts_from_campaign(set, camp);
             ema_campaign_free(camp);
         }
         ema_status st = ema_diagnose_frf_evidence_compute(set, meas, &ev, &err);
-        ema_frf_set_free(set);
         if (st) {
             cli_error(cmd, "%s: %s", frf_path, ema_error_detail(&err));
             goto done;
@@ -220,6 +272,12 @@ int cmd_diagnose(int argc, char **argv)
     if (ema_diagnose_run(meas, have_ev ? &ev : NULL, &cfg, &res, &err)) {
         cli_error(cmd, "%s: %s", meas_path, ema_error_detail(&err));
         goto done;
+    }
+    if (per_wavenumber && ema_diagnose_check_wanted(res)) {
+        if (!set)
+            ema_diagnose_check_failed(res, "no FRFs (--frf) to identify on the whole set");
+        else
+            whole_set_check(cmd, set, band_hz, &cfg, &res, quiet);
     }
     if (dpar && !res->damping) {
         cli_error(cmd, "%s: --damped-params: %s", meas_path, res->damping_note);
@@ -300,6 +358,7 @@ int cmd_diagnose(int argc, char **argv)
 fail:
     cli_fail(cmd, &err);
 done:
+    ema_frf_set_free(set);
     ema_diagnose_result_free(res);
     ema_tire_measured_free(meas);
     return rc;

@@ -509,6 +509,96 @@ static void write_evidence(ema_diagnose_result *r)
 #undef ADD
 }
 
+static int breaks_axisymmetry(ema_tire_effect e)
+{
+    return e == EMA_TIRE_EFFECT_NONUNIFORMITY || e == EMA_TIRE_EFFECT_SENSOR_MASS;
+}
+
+int ema_diagnose_check_wanted(const ema_diagnose_result *res)
+{
+    if (!res || res->best != 0 || res->runner_up <= 0)
+        return 0;
+    const ema_diagnose_candidate *c = &res->cand[res->runner_up];
+    if (c->ok && c->aicc < res->cand[0].aicc && breaks_axisymmetry(c->effect))
+        return 1;
+    return res->cand[0].noise_pct > 0 ? 2 : 0;
+}
+
+static double cand_delta_aicc(const ema_diagnose_result *r, ema_tire_effect e)
+{
+    for (size_t k = 1; k < r->n_candidates; k++)
+        if (r->cand[k].effect == e && r->cand[k].ok)
+            return r->cand[k].aicc - r->cand[0].aicc;
+    return NAN;
+}
+
+static void check_evidence(ema_diagnose_result *r)
+{
+    const ema_diagnose_check *c = &r->check;
+    size_t len = strlen(r->evidence), cap = sizeof r->evidence;
+    if (len + 1 >= cap)
+        return;
+    if (!c->ran) {
+        snprintf(r->evidence + len, cap - len, " The modes were identified per wavenumber, which "
+                 "assumes an axisymmetric tire, and %s; the whole-set check did not run: %s.",
+                 c->reason == 1 ? "an extension that breaks the axisymmetry ranks first"
+                                : "the baseline leaves a model error",
+                 c->note);
+        return;
+    }
+    char why[160];
+    if (c->reason == 1)
+        snprintf(why, sizeof why, "%s, which breaks the axisymmetry, ranked first (AICc %+.1f) "
+                 "without being named", ema_tire_effect_name(c->effect), c->first_delta_aicc);
+    else
+        snprintf(why, sizeof why, "the baseline was kept with a model error beyond the modes' "
+                 "uncertainties");
+    snprintf(r->evidence + len, cap - len,
+             " Per wavenumber (%zu modes) %s; the per-wavenumber identification assumes an "
+             "axisymmetric tire, so the FRFs were identified again on the whole set: on its %zu "
+             "modes the diagnosis names %s%s.", c->first_n_modes, why, c->whole_set_n_modes,
+             ema_tire_effect_name(c->whole_set_best),
+             c->adopted ? ", which breaks the axisymmetry: named, with the whole set's modes and "
+                          "parameters"
+                        : "; the per-wavenumber result stands");
+}
+
+void ema_diagnose_check_settle(ema_diagnose_result **res, ema_diagnose_result *ws)
+{
+    ema_diagnose_result *r = *res;
+    ema_diagnose_check c;
+    memset(&c, 0, sizeof c);
+    c.ran = 1;
+    c.reason = ema_diagnose_check_wanted(r);
+    c.effect = r->cand[r->runner_up].effect;
+    c.first_n_modes = r->n_modes;
+    c.first_delta_aicc = r->cand[r->runner_up].aicc - r->cand[0].aicc;
+    c.whole_set_n_modes = ws->n_modes;
+    c.whole_set_best = ws->cand[ws->best].effect;
+    c.whole_set_delta_aicc = cand_delta_aicc(ws, ws->best > 0 ? c.whole_set_best : c.effect);
+    c.adopted = ws->best > 0 && breaks_axisymmetry(c.whole_set_best);
+    if (c.adopted) {
+        ema_diagnose_result_free(r);
+        *res = r = ws;
+    } else {
+        ema_diagnose_result_free(ws);
+    }
+    r->check = c;
+    check_evidence(r);
+}
+
+void ema_diagnose_check_failed(ema_diagnose_result *res, const char *why)
+{
+    memset(&res->check, 0, sizeof res->check);
+    res->check.reason = ema_diagnose_check_wanted(res);
+    res->check.effect = res->cand[res->runner_up].effect;
+    res->check.first_n_modes = res->n_modes;
+    res->check.first_delta_aicc = res->cand[res->runner_up].aicc - res->cand[0].aicc;
+    res->check.whole_set_delta_aicc = NAN;
+    ema_strlcpy(res->check.note, why ? why : "", sizeof res->check.note);
+    check_evidence(res);
+}
+
 static void cand_free(ema_diagnose_candidate *cd)
 {
     free(cd->predicted_hz);
@@ -1340,6 +1430,27 @@ ema_status ema_diagnose_write_json(const char *path, const ema_diagnose_result *
         json_object_set_new(pr, "modes", pm);
         json_object_set_new(root, "procedure", pr);
     }
+    if (r->check.ran || r->check.note[0]) {
+        const ema_diagnose_check *c = &r->check;
+        json_t *o = json_object();
+        json_object_set_new(o, "ran", json_boolean(c->ran));
+        json_object_set_new(o, "adopted", json_boolean(c->adopted));
+        json_object_set_new(o, "reason", json_string(c->reason == 1 ? "asymmetric-first"
+                                                                    : "model-error"));
+        json_object_set_new(o, "effect", json_string(ema_tire_effect_name(c->effect)));
+        json_object_set_new(o, "per_wavenumber_n_modes", json_integer((json_int_t)c->first_n_modes));
+        json_object_set_new(o, "per_wavenumber_delta_aicc", jnum(c->first_delta_aicc));
+        if (c->ran) {
+            json_object_set_new(o, "whole_set_n_modes",
+                                json_integer((json_int_t)c->whole_set_n_modes));
+            json_object_set_new(o, "whole_set_delta_aicc", jnum(c->whole_set_delta_aicc));
+            json_object_set_new(o, "whole_set_best",
+                                json_string(ema_tire_effect_name(c->whole_set_best)));
+        } else {
+            json_object_set_new(o, "note", json_string(c->note));
+        }
+        json_object_set_new(root, "whole_set_check", o);
+    }
     json_t *jd = ema_tire_damping_json(r->damping, r->damping_note);
     if (!jd || json_object_set_new(root, "damping", jd)) {
         json_decref(root);
@@ -1454,6 +1565,22 @@ ema_status ema_diagnose_write_md(const char *path, const ema_diagnose_result *r,
         fprintf(f, "- tread FRF at the %zu resonances in band: %.1f .. %.1f dB\n",
                 r->frf.n_resonances, r->frf.tread_peak_db[1], r->frf.tread_peak_db[0]);
         fprintf(f, "- anti-resonances between them: %zu\n", r->frf.n_antiresonances);
+    }
+    if (r->check.ran || r->check.note[0]) {
+        const ema_diagnose_check *c = &r->check;
+        fprintf(f, "\n## Whole-set check\n\nOn the %zu modes identified per wavenumber the "
+                "baseline was kept; %s ranked first (dAICc %+.1f)%s. ", c->first_n_modes,
+                ema_tire_effect_name(c->effect), c->first_delta_aicc,
+                c->reason == 2 ? " and the baseline left a model error beyond the modes' "
+                                 "uncertainties" : "");
+        if (c->ran)
+            fprintf(f, "On the %zu modes identified on the whole set the diagnosis names %s "
+                    "(dAICc %+.1f). %s\n", c->whole_set_n_modes,
+                    ema_tire_effect_name(c->whole_set_best), c->whole_set_delta_aicc,
+                    c->adopted ? "The tables above are the whole set's."
+                               : "The tables above are the per-wavenumber ones.");
+        else
+            fprintf(f, "The check did not run: %s.\n", c->note);
     }
     ema_tire_damping_md(f, r->damping, r->damping_note);
     if (ferror(f)) {

@@ -125,6 +125,30 @@ typedef struct ema_diagnose_candidate {
     size_t n_outside_5pct;     /* measured modes missed by more than 5 % */
 } ema_diagnose_candidate;
 
+/* The whole-set check (docs/diagnosis.md, "A tire that is not axisymmetric"). Identification
+ * per circumferential wavenumber assumes that every mode lives in one harmonic; an extension that
+ * breaks the axisymmetry (nonuniformity, sensor-mass) mixes the harmonics, and the per-wavenumber
+ * estimates of the modes it mixes are biased. When the baseline is kept on modes identified per
+ * wavenumber and either such an extension ranks first or the baseline leaves a model error beyond
+ * the modes' uncertainties, the FRFs are identified again on the whole set (no assumption about
+ * the harmonics) and diagnosed; when that diagnosis names an extension that breaks the
+ * axisymmetry, it is the result. Plain data. */
+typedef struct ema_diagnose_check {
+    int ran;                   /* 1: the whole set was identified and diagnosed */
+    int adopted;               /* 1: the result is the whole set's diagnosis */
+    int reason;                /* 1: an extension that breaks the axisymmetry ranked first per
+                                  wavenumber; 2: the baseline left a model error (noise_pct > 0) */
+    ema_tire_effect effect;    /* the extension that ranked first per wavenumber */
+    size_t first_n_modes;      /* modes of the per-wavenumber table */
+    double first_delta_aicc;   /* that extension's AICc minus the baseline's there */
+    size_t whole_set_n_modes;  /* modes of the whole set's table */
+    double whole_set_delta_aicc; /* AICc minus the baseline's on the whole set, of the candidate
+                                  named there (of effect when the baseline is kept there; NaN:
+                                  not fitted) */
+    ema_tire_effect whole_set_best; /* the candidate the whole set's diagnosis names */
+    char note[256];            /* why the check did not run ("" otherwise) */
+} ema_diagnose_check;
+
 /* Outcome. Owns everything; ema_diagnose_result_free(). */
 typedef struct ema_diagnose_result {
     size_t n_modes;
@@ -166,6 +190,7 @@ typedef struct ema_diagnose_result {
                                   the strain energies of the model named, cand[best]
                                   (ema/tire_damping.h); NULL when it could not be fitted */
     char damping_note[512];    /* why damping is NULL ("" otherwise) */
+    ema_diagnose_check check;  /* the whole-set check (zeroed when it was not wanted) */
 } ema_diagnose_result;
 
 /* Diagnose meas (classified modes, kept by the caller; a (family, n) listed twice is a split
@@ -178,6 +203,21 @@ EMA_API ema_status ema_diagnose_run(const ema_tire_measured *meas,
                                     ema_error *err);
 
 EMA_API void ema_diagnose_result_free(ema_diagnose_result *res);
+
+/* Whether res calls for the whole-set check: the baseline kept, and either the extension of
+ * the lowest AICc breaks the axisymmetry (nonuniformity, sensor-mass) and has an AICc below the
+ * baseline's (returns 1), or the baseline leaves a model error beyond the modes' uncertainties
+ * (returns 2); else 0. Run the check only when res comes from modes identified per wavenumber. */
+EMA_API int ema_diagnose_check_wanted(const ema_diagnose_result *res);
+
+/* Settle the check with ws, the diagnosis of the whole set's modes (taken over: kept or freed).
+ * When ws names an extension that breaks the axisymmetry, *res is freed and replaced by ws
+ * (adopted); otherwise *res stays. Either way the check of the result left in *res records both
+ * diagnoses, and its evidence says what was done. */
+EMA_API void ema_diagnose_check_settle(ema_diagnose_result **res, ema_diagnose_result *ws);
+
+/* Record in res that the check was wanted but could not run (why: one line, copied). */
+EMA_API void ema_diagnose_check_failed(ema_diagnose_result *res, const char *why);
 
 /* Write the result as `ema-diagnosis-1` JSON / a Markdown report, atomically ("-" = stdout).
  * Returns EMA_OK, EMA_EIO, EMA_ENOMEM. */
