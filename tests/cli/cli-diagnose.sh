@@ -20,12 +20,11 @@
 # Checks: the baseline campaigns keep the baseline (no false positive) with the baseline's
 # parameters within 3 standard errors of the truth; each hidden effect is named, with its
 # parameter and m_s within 3 standard errors, and a truth inside the named candidate's family
-# fits to <= 0.3 % RMS. The sensor mass (0.6 kg at 0 degrees, where the accelerometers are) is
-# checked for less: its candidate is exact (the secular equation of the point mass), but the mass
-# couples every harmonic, and the per-wavenumber identification, which assumes each mode lives in
-# one harmonic, returns some of its modes 0.05-0.8 % off (docs/diagnosis.md, "Known limits"); so
-# sensor-mass must rank first with its mass and m_s within 3 standard errors and fit to <= 0.3 %
-# RMS, but need not be decisive, and nothing else may be named.
+# fits to <= 0.3 % RMS. The sensor mass (0.6 and 1 kg at 0 degrees, where the accelerometers
+# are) couples every harmonic, and the per-wavenumber identification, which assumes each mode
+# lives in one harmonic, returns some of its modes 0.05-0.8 % off: there it ranks first without
+# being named, and `ema diagnose` identifies the FRFs again on the whole set (the whole-set check,
+# docs/diagnosis.md), which must name it; no other campaign may need the check.
 set -u
 . "$(dirname "$0")/tap.sh"
 gen=${EMA_RINGGEN:?EMA_RINGGEN must name the ringgen binary}
@@ -52,6 +51,22 @@ for c in d["candidates"]:
             " ".join("%s=%.4g" % kv for kv in c["params"].items() if kv[0] not in ("m_t",))))
 ranked = len(sys.argv) > 6 and sys.argv[6] == "ranked"
 ok = d["best"] == want
+chk = d.get("whole_set_check")
+if chk:
+    print("whole-set check (%s): per wavenumber %s first, dAICc %+.1f (%d modes); whole set "
+          "names %s, dAICc %s (%s modes); adopted %s" % (
+              chk["reason"], chk["effect"], chk["per_wavenumber_delta_aicc"],
+              chk["per_wavenumber_n_modes"], chk.get("whole_set_best"),
+              "%+.1f" % chk["whole_set_delta_aicc"] if chk.get("whole_set_delta_aicc") is not None
+              else "-", chk.get("whole_set_n_modes"), chk["adopted"]))
+# only the sensor mass, which mixes the harmonics, needs the whole set (and is named by it);
+# no other campaign may even call for the check
+if (want == "sensor-mass") != bool(chk and chk["adopted"]) or (want != "sensor-mass" and chk):
+    print("whole-set check: %s, expected %s" % ("adopted" if chk and chk["adopted"] else
+                                                "wanted" if chk else "not wanted",
+                                                "adopted" if want == "sensor-mass" else
+                                                "not wanted"))
+    ok = False
 if not ok:
     print("named %s, hidden %s" % (d["best"], want))
 if ranked and d["best"] in (want, "baseline"):
@@ -183,8 +198,9 @@ simulate_case tangential-stiffness \
 simulate_case nonuniformity \
     '{"name": "nonuniformity", "nonuniformity_amplitude": 0.1, "nonuniformity_angle_deg": 30}' \
     nonuniformity 0.1 510 3 45
-# the sensor mass: ranked first, with its mass, but not decisive through `ema modes --wavenumber`
-# (see the header)
+# the sensor mass: named through the whole-set check (see the header), at two masses and SNRs
 simulate_case sensor-mass '{"name": "sensor-mass", "sensor_mass_kg": 0.6}' \
-    sensor-mass 0.6 510 3 45 $MS ranked
+    sensor-mass 0.6 510 3 45 $MS
+simulate_case sensor-mass-1kg '{"name": "sensor-mass", "sensor_mass_kg": 1.0}' \
+    sensor-mass 1.0 510 5 40 $MS
 finish
