@@ -58,6 +58,7 @@ cli_tests = {
   'cli-frf': [['cli'], 300],
   'cli-modes': [['cli'], 300],
   'cli-modes-ring': [['cli'], 300],
+  'cli-modes-timing': [['cli'], 300],
   'chain-modes-ring': [['chain'], 900],
   'cli-mac': [['cli'], 120],
   'cli-uff': [['cli'], 120],

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <time.h>
 
 #include "cli.h"
 #include "ema/campaign.h"
@@ -49,6 +50,9 @@ static void usage(FILE *out)
             "      --no-wavenumber   identify on the whole set even over a ring\n"
             "      --no-screen       use every FRF (by default FRFs that are zero, constant or at\n"
             "                        the noise floor are named on stderr and left out)\n"
+            "      --timing          after the run, the wall and CPU seconds of each stage on\n"
+            "                        stderr (reading, screening, impulse responses, QR, poles,\n"
+            "                        mode vectors, stabilization, LSFD, writing, total)\n"
             "  -q, --quiet           no progress\n"
             "  -h, --help            this text\n");
 }
@@ -259,6 +263,53 @@ static void print_screening(const char *in, const ema_frf_set *set, const ema_id
     free(done), free(pick);
 }
 
+/* A point in time: wall clock and CPU time of the process, seconds. */
+typedef struct stamp {
+    double wall_s, cpu_s;
+} stamp;
+
+static stamp stamp_now(void)
+{
+    struct timespec w, c;
+    clock_gettime(CLOCK_MONOTONIC, &w);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c);
+    stamp s = {(double)w.tv_sec + 1e-9 * (double)w.tv_nsec,
+               (double)c.tv_sec + 1e-9 * (double)c.tv_nsec};
+    return s;
+}
+
+static ema_stage_time stage_between(stamp a, stamp b)
+{
+    ema_stage_time t = {b.wall_s - a.wall_s, b.cpu_s - a.cpu_s};
+    return t;
+}
+
+/* One line per stage that was measured on its own (--timing), on stderr. */
+static void print_timing(const char *in, ema_stage_time reading, const ema_identify_timing *t,
+                         ema_stage_time writing, ema_stage_time total)
+{
+    const struct {
+        const char *name;
+        ema_stage_time v;
+    } rows[] = {{"reading the input files", reading},
+                {"screening and route", t->screening},
+                {"impulse responses (inverse FFT, SVD)", t->impulse},
+                {"least-squares matrix and QR", t->least_squares},
+                {"poles of every order", t->poles},
+                {"mode vectors of every order", t->mode_vectors},
+                {"stabilization classes and selection", t->stabilization},
+                {"LSFD, uncertainty, mode set", t->lsfd},
+                {"every harmonic (poles to mode set)", t->per_wavenumber},
+                {"identification (the stages above)", t->total},
+                {"writing the outputs", writing},
+                {"total", total}};
+    fprintf(stderr, "ema modes: %s: timing (wall and CPU seconds):\n", in);
+    for (size_t k = 0; k < sizeof rows / sizeof rows[0]; k++)
+        if (isfinite(rows[k].v.wall_s) && isfinite(rows[k].v.cpu_s))
+            fprintf(stderr, "ema modes: timing: %-38s wall %9.6f s  cpu %9.6f s\n", rows[k].name,
+                    rows[k].v.wall_s, rows[k].v.cpu_s);
+}
+
 int cmd_modes(int argc, char **argv)
 {
     static const struct option opts[] = {
@@ -271,12 +322,14 @@ int cmd_modes(int argc, char **argv)
         {"dimension", required_argument, NULL, 'D'}, {"weight", required_argument, NULL, 'W'},
         {"clear-diagram", no_argument, NULL, 'K'}, {"wavenumber", no_argument, NULL, 'w'},
         {"no-wavenumber", no_argument, NULL, 'N'}, {"no-screen", no_argument, NULL, 'Z'},
-        {"help", no_argument, NULL, 'h'},         {NULL, 0, NULL, 0}};
+        {"timing", no_argument, NULL, 'T'},       {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0}};
+    const stamp t_start = stamp_now();
     const char *out = NULL, *stab = NULL, *stab_csv = NULL, *uff55 = NULL, *campaign = NULL;
     ema_identify_config ic = ema_identify_config_default();
     ema_modal_config *cfg = &ic.modal;
     double sel[MAX_SELECT];
-    int n_sel = 0, quiet = 0, wavenumber = 0, no_wavenumber = 0;
+    int n_sel = 0, quiet = 0, wavenumber = 0, no_wavenumber = 0, timing = 0;
     char *end;
     int c;
     optind = 1;
@@ -333,6 +386,7 @@ int cmd_modes(int argc, char **argv)
         case 'w': wavenumber = 1; break;
         case 'N': no_wavenumber = 1; break;
         case 'Z': ic.screen = 0; break;
+        case 'T': timing = 1; break;
         case 'W':
             if (!strcmp(optarg, "unit"))
                 cfg->plscf_weighting = EMA_PLSCF_WEIGHT_UNIT;
@@ -381,6 +435,7 @@ int cmd_modes(int argc, char **argv)
         goto fail;
     if (camp && ema_frf_set_set_points(set, camp->points, camp->n_points, &err))
         goto fail;
+    const stamp t_read = stamp_now();
     int progress = cli_progress_enabled(quiet);
     if (progress)
         cli_progress(CMD, "%s: identifying", in);
@@ -393,6 +448,7 @@ int cmd_modes(int argc, char **argv)
     }
     print_screening(in, set, &res);
     const ema_mode_set *ms = res.modes;
+    const stamp t_written0 = stamp_now();
     if (!quiet) {
         if (!strcmp(ms->route, "wavenumber"))
             fprintf(stderr, "ema modes: %s: identified per circumferential wavenumber over a ring "
@@ -431,6 +487,11 @@ int cmd_modes(int argc, char **argv)
                 fprintf(stderr, "  n %d", m->n);
             fprintf(stderr, "%s\n", m->contaminated == 1 ? "  contaminated" : "");
         }
+    if (timing) {
+        const stamp t_end = stamp_now();
+        print_timing(in, stage_between(t_start, t_read), &res.timing,
+                     stage_between(t_written0, t_end), stage_between(t_start, t_end));
+    }
     rc = 0;
     goto done;
 fail:

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "ema/identify.h"
 #include "ema/wavenumber.h"
@@ -180,8 +181,37 @@ static void mode_to_pole(const ema_lsfd_result *fit, double tau_s, size_t *idx)
         }
 }
 
+/* A point in time: wall clock and CPU time of the process, seconds. */
+typedef struct stamp {
+    double wall_s, cpu_s;
+} stamp;
+
+static stamp stamp_now(void)
+{
+    struct timespec w, c;
+    clock_gettime(CLOCK_MONOTONIC, &w);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c);
+    stamp s = {(double)w.tv_sec + 1e-9 * (double)w.tv_nsec,
+               (double)c.tv_sec + 1e-9 * (double)c.tv_nsec};
+    return s;
+}
+
+static ema_stage_time stage_between(stamp a, stamp b)
+{
+    ema_stage_time t = {b.wall_s - a.wall_s, b.cpu_s - a.cpu_s};
+    return t;
+}
+
+static ema_stage_time stage_of(double wall_s, double cpu_s)
+{
+    ema_stage_time t = {wall_s, cpu_s};
+    return t;
+}
+
+/* The whole-set route. *selected: the time when the poles had been selected (the rest of the
+ * route is LSFD, uncertainty and the mode set). */
 static ema_status whole_set(const ema_identify_config *c, ema_identify_result *res,
-                            ema_error *err)
+                            stamp *selected, ema_error *err)
 {
     const ema_frf_set *set = res->used;
     ema_modal_config mc = c->modal;
@@ -191,9 +221,25 @@ static ema_status whole_set(const ema_identify_config *c, ema_identify_result *r
         if (mc.order_max < mc.order_min)
             mc.order_max = mc.order_min;
     }
-    ema_status st = (plscf ? ema_plscf_poles : ema_lsce_poles)(set, &mc, &res->diagram, err);
+    ema_identify_timing *tm = &res->timing;
+    ema_lsce_timing lt;
+    memset(&lt, 0, sizeof lt);
+    stamp t0 = stamp_now();
+    ema_status st = plscf ? ema_plscf_poles(set, &mc, &res->diagram, err)
+                          : ema_lsce_poles_timed(set, &mc, &res->diagram, &lt, err);
     if (st)
         return st;
+    stamp t1 = stamp_now();
+    if (plscf) {
+        tm->poles = stage_between(t0, t1);
+        tm->stabilization = stage_of(0, 0);
+    } else {
+        tm->impulse = stage_of(lt.ir_s + lt.virtual_s, lt.ir_cpu_s + lt.virtual_cpu_s);
+        tm->least_squares = stage_of(lt.qr_s, lt.qr_cpu_s);
+        tm->poles = stage_of(lt.poles_s, lt.poles_cpu_s);
+        tm->mode_vectors = stage_of(lt.vectors_s, lt.vectors_cpu_s);
+        tm->stabilization = stage_of(lt.classify_s, lt.classify_cpu_s);
+    }
     double complex *lam = NULL;
     size_t n = 0;
     if (c->select_hz && c->n_select) {
@@ -207,6 +253,9 @@ static ema_status whole_set(const ema_identify_config *c, ema_identify_result *r
     } else if ((st = ema_stab_select(res->diagram, NULL, &lam, &n, err))) {
         return st;
     }
+    *selected = stamp_now();
+    tm->stabilization.wall_s += selected->wall_s - t1.wall_s;
+    tm->stabilization.cpu_s += selected->cpu_s - t1.cpu_s;
     ema_pole_uncertainty_result *u = NULL;
     size_t merged = 0;
     if (!(c->select_hz && c->n_select)) /* a mode found twice becomes one pole */
@@ -252,6 +301,15 @@ ema_status ema_identify(const ema_frf_set *set, const ema_identify_config *cfg,
                         ema_identify_result *res, ema_error *err)
 {
     memset(res, 0, sizeof *res);
+    const stamp t_start = stamp_now();
+    {
+        ema_identify_timing *tm = &res->timing;
+        ema_stage_time *all[] = {&tm->screening, &tm->impulse, &tm->least_squares, &tm->poles,
+                                 &tm->mode_vectors, &tm->stabilization, &tm->lsfd,
+                                 &tm->per_wavenumber, &tm->total};
+        for (size_t k = 0; k < sizeof all / sizeof all[0]; k++)
+            *all[k] = stage_of(NAN, NAN);
+    }
     ema_identify_config c = cfg ? *cfg : ema_identify_config_default();
     if (c.method < 0 || c.method > 2 || c.route < EMA_ROUTE_AUTO ||
         c.route > EMA_ROUTE_WHOLE_SET)
@@ -317,6 +375,9 @@ ema_status ema_identify(const ema_frf_set *set, const ema_identify_config *cfg,
     free(keep);
     if (st)
         goto fail;
+    const stamp t_route = stamp_now();
+    res->timing.screening = stage_between(t_start, t_route);
+    stamp t_selected = t_route;
     if (wavenumber) {
         ema_wavenumber_config wc = ema_wavenumber_config_default();
         wc.plscf = c.method != 1;
@@ -325,10 +386,16 @@ ema_status ema_identify(const ema_frf_set *set, const ema_identify_config *cfg,
         st = ema_wavenumber_modes(res->used, &c.modal, NULL, &wc, &res->modes, &res->diagram,
                                   &res->fit, err);
     } else {
-        st = whole_set(&c, res, err);
+        st = whole_set(&c, res, &t_selected, err);
     }
     if (st || (st = complete_set(set, res, &res->modes, err)))
         goto fail;
+    const stamp t_end = stamp_now();
+    if (wavenumber)
+        res->timing.per_wavenumber = stage_between(t_route, t_end);
+    else
+        res->timing.lsfd = stage_between(t_selected, t_end);
+    res->timing.total = stage_between(t_start, t_end);
     return EMA_OK;
 fail:
     ema_identify_result_free(res);

@@ -57,6 +57,14 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* CPU seconds of the process (every thread: LAPACK may run threads of its own). */
+static double cpu_now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 /* Solve the m x m system A X = B in place (A overwritten by its LU factors, B by X; column
  * major, leading dimension m, partial pivoting). Returns 0, or -1 when A is singular. */
 static int small_solve(double complex *A, double complex *B, size_t m)
@@ -259,7 +267,7 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
     ema_modal_config cfg = cfg_in ? *cfg_in : ema_modal_config_default();
     ema_lsce_timing tmr;
     memset(&tmr, 0, sizeof tmr);
-    double t0 = now_s(), t1;
+    double t0 = now_s(), t1, c0 = cpu_now_s(), c1;
     *out = NULL;
     if (tm)
         *tm = tmr;
@@ -348,6 +356,7 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
         ema_fftw_unlock();
     }
     t1 = now_s(), tmr.ir_s = t1 - t0, t0 = t1;
+    c1 = cpu_now_s(), tmr.ir_cpu_s = c1 - c0, c0 = c1;
 
     /* Per response a column of L*m values (reference blocks of L samples); virtual responses by
      * SVD when there are more than max_virtual. */
@@ -390,6 +399,7 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
         G = NULL;
     }
     t1 = now_s(), tmr.virtual_s = t1 - t0, t0 = t1;
+    c1 = cpu_now_s(), tmr.virtual_cpu_s = c1 - c0, c0 = c1;
 
     /* One least-squares matrix for the highest order, predicting backward in time: for every
      * virtual response v and sample s (0 <= s < L - p_max), the row
@@ -443,6 +453,7 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
         rank++;
     }
     t1 = now_s(), tmr.qr_s = t1 - t0, t0 = t1;
+    c1 = cpu_now_s(), tmr.qr_cpu_s = c1 - c0, c0 = c1;
 
     size_t Pmax = pmax * m, nv = K * m;
     size_t vrows = 4 * Pmax + 16 < L ? 4 * Pmax + 16 : L;
@@ -490,7 +501,7 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
         size_t P = p * m;
         if (P > rank)
             break;
-        double tp = now_s();
+        double tp = now_s(), cp = cpu_now_s();
         /* Coefficients: R[0:P, 0:P] C = (Q^H b)[0:P], b = the last m columns. */
         for (size_t q = 0; q < m; q++)
             for (size_t r = 0; r < P; r++)
@@ -562,8 +573,8 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
             if (hw > 0 && (fd - hw < band_lo || fd + hw > band_hi))
                 z[r] = lam[r] = NAN;
         }
-        double tv = now_s();
-        tmr.poles_s += tv - tp;
+        double tv = now_s(), cv = cpu_now_s();
+        tmr.poles_s += tv - tp, tmr.poles_cpu_s += cv - cp;
         {
             /* Least-squares amplitudes over the (virtual) FRFs, for the poles inside the band
              * only (the others would leave fewer samples than unknowns at high orders). */
@@ -578,16 +589,16 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
             for (size_t r = 0; r < np; r++)
                 memcpy(vec + idx[r] * nv, vin + r * nv, nv * sizeof *vec);
         }
-        tmr.vectors_s += now_s() - tv;
+        tmr.vectors_s += now_s() - tv, tmr.vectors_cpu_s += cpu_now_s() - cv;
         if ((st = ema_diag_push_order(&bld, set, &cfg, (int)p, lam, vec, P, err)))
             goto done;
         tmr.n_orders++;
     }
     if (bld.d->order_max == 0)
         bld.d->order_max = cfg.order_min;
-    t0 = now_s();
+    t0 = now_s(), c0 = cpu_now_s();
     st = ema_diag_end(&bld, &cfg, out, err);
-    tmr.classify_s = now_s() - t0;
+    tmr.classify_s = now_s() - t0, tmr.classify_cpu_s = cpu_now_s() - c0;
     if (tm)
         *tm = tmr;
 

@@ -35,7 +35,8 @@ ema_status ema_diag_push_order(ema_diag_builder *b, const ema_frf_set *set,
 ema_status ema_diag_end(ema_diag_builder *b, const ema_modal_config *cfg,
                         ema_stab_diagram **out, ema_error *err);
 
-/* Seconds spent in the stages of one ema_lsce_poles() call (wall clock), for the benchmark. */
+/* Seconds spent in the stages of one ema_lsce_poles() call, wall clock (*_s) and CPU time of
+ * the process (*_cpu_s), for ema_identify()'s timing and the benchmark. */
 typedef struct ema_lsce_timing {
     double ir_s;       /* the band's impulse responses (inverse FFT) */
     double virtual_s;  /* the SVD compression into virtual responses */
@@ -43,6 +44,7 @@ typedef struct ema_lsce_timing {
     double poles_s;    /* per order: coefficients and the roots (poles) */
     double vectors_s;  /* per order: mode vectors of the poles in the band */
     double classify_s; /* stabilization classes over the orders */
+    double ir_cpu_s, virtual_cpu_s, qr_cpu_s, poles_cpu_s, vectors_cpu_s, classify_cpu_s;
     size_t n_orders;   /* orders computed */
     size_t n_aberth;   /* of which with roots by the Ehrlich-Aberth iteration */
 } ema_lsce_timing;

@@ -82,6 +82,37 @@ typedef struct ema_identify_config {
 /* Defaults of the fields above. */
 EMA_API ema_identify_config ema_identify_config_default(void);
 
+/* Wall-clock and CPU time of one stage of ema_identify(). */
+typedef struct ema_stage_time {
+    double wall_s; /* elapsed time (monotonic clock), seconds, >= 0; NaN when the route does
+                      not measure this stage on its own */
+    double cpu_s;  /* CPU time of the process over the stage (every thread), seconds, >= 0;
+                      NaN likewise */
+} ema_stage_time;
+
+/* Where the time of one ema_identify() call went. The stages do not overlap, so the measured
+ * ones sum to at most total (the rest is bookkeeping between them). */
+typedef struct ema_identify_timing {
+    ema_stage_time screening;      /* FRF screening, the choice of route, the subset used */
+    ema_stage_time impulse;        /* LSCE: the band's impulse responses (inverse FFT) and their
+                                      compression into virtual responses (SVD); NaN otherwise */
+    ema_stage_time least_squares;  /* LSCE: the least-squares matrix and its QR factorisation;
+                                      NaN otherwise (pLSCF's normal equations are in poles) */
+    ema_stage_time poles;          /* poles of every model order (LSCE: the coefficients from
+                                      the QR and the roots; pLSCF: its whole estimation, normal
+                                      equations and stabilization classes included) */
+    ema_stage_time mode_vectors;   /* LSCE: the mode vectors of every order (for the MAC of the
+                                      stabilization classes); NaN otherwise */
+    ema_stage_time stabilization;  /* stabilization classes (LSCE) and the automatic or manual
+                                      selection of the poles */
+    ema_stage_time lsfd;           /* LSFD shapes and residuals, the merging of a mode found
+                                      twice, the uncertainty per mode, the mode set */
+    ema_stage_time per_wavenumber; /* per-wavenumber route: every stage of every harmonic (from
+                                      impulse to lsfd, which are then NaN); NaN on the whole
+                                      set */
+    ema_stage_time total;          /* the whole ema_identify() call */
+} ema_identify_timing;
+
 /* Everything ema_identify() produced. Release with ema_identify_result_free(). */
 typedef struct ema_identify_result {
     ema_mode_set *modes;       /* the modes, with route, ring size, excluded FRFs and DOFs */
@@ -94,6 +125,7 @@ typedef struct ema_identify_result {
     unsigned char *excluded;   /* n_frf flags: 1 = left out */
     char note[320];            /* why the whole set was identified when the route was AUTO and
                                   no ring was found; "" otherwise */
+    ema_identify_timing timing; /* seconds per stage of this call (set on success) */
 } ema_identify_result;
 
 /* Release the contents of a result (the struct itself is the caller's); NULL is a no-op. */
