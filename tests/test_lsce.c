@@ -561,6 +561,155 @@ static void ring_separated_lines(void **state)
     assert_true(10 * found >= 9 * lines);
 }
 
+/* The close pair at 30 dB with the default orders (2..60) of ema modes, eight seeds: all six
+ * modes in every seed, the damping of the pair's 91.2 Hz mode (0.7 %, 0.5 % below its partner)
+ * within 4 % on average and 8 % at worst. Predicting backward biases that damping low, forward
+ * high, by as much: over seeds 1001-1100 the error is -2.6 % +- 1.2 % backward and +2.5 % +- 1.8 %
+ * forward (mean |error| 2.59 % and 2.66 %, largest 6.2 % both), but forward finds the six modes in
+ * only 60 of the 100 seeds (6 of these 8). At orders 2..40 (snr30_and_20) the bias is -4.6 % and
+ * +4.2 %: a single seed's 5.4 % against 3.6 % is that spread, not a change of the estimator. */
+static void close_pair_default_orders(void **state)
+{
+    (void)state;
+    const test_model m = tm_default();
+    const int n_seed = 8;
+    double sum = 0, worst = 0;
+    for (int i = 0; i < n_seed; i++) {
+        ema_frf_set *s = tm_make(&m, 0, 0.25, 1601, EMA_FRF_ACCELERANCE, 30, 0,
+                                 5301 + (uint64_t)i);
+        assert_non_null(s);
+        ema_modal_config cfg = ema_modal_config_default();
+        cfg.band_hz[0] = 20;
+        cfg.band_hz[1] = 330;
+        ema_mode_set *ms = NULL;
+        errs e = identify(s, &m, &cfg, 0, &ms);
+        assert_int_equal(e.n_found, m.n_modes);
+        size_t k = tm_nearest(ms, m.f_hz[1]);
+        double de = fabs(ms->modes[k].damping_ratio - m.zeta[1]) / m.zeta[1];
+        print_message("# seed %d: %.3f Hz mode's damping %.5f (%.2f %% off)\n", 5301 + i,
+                      m.f_hz[1], ms->modes[k].damping_ratio, 100 * de);
+        sum += de;
+        worst = fmax(worst, de);
+        ema_mode_set_free(ms);
+        ema_frf_set_free(s);
+    }
+    print_message("# mean %.2f %%, worst %.2f %% over %d seeds\n", 100 * sum / n_seed, 100 * worst,
+                  n_seed);
+    assert_true(sum / n_seed < 0.04);
+    assert_true(worst < 0.08);
+}
+
+/* Modes of a ringgen FRF file by LSCE (orders 2..60; roots by the Ehrlich-Aberth iteration, or
+ * with companion = 1 every order's by zgeev), the automatic selection and LSFD. */
+static ema_mode_set *ring_modes_by(const char *uff_path, int companion)
+{
+    ema_frf_set *s = NULL;
+    ema_stab_diagram *d = NULL;
+    ema_lsfd_result *fit = NULL;
+    double complex *lam = NULL;
+    size_t n = 0;
+    ema_mode_set *ms = NULL;
+    ema_error err;
+    assert_int_equal(ema_uff_read_frf_set(uff_path, &s, &err), EMA_OK);
+    ema_status st = companion ? ema_lsce_poles_companion(s, NULL, &d, &err)
+                              : ema_lsce_poles(s, NULL, &d, &err);
+    assert_int_equal(st, EMA_OK);
+    assert_int_equal(ema_stab_select(d, NULL, &lam, &n, &err), EMA_OK);
+    assert_int_equal(ema_lsfd_fit(s, NULL, lam, n, 1, &fit, &err), EMA_OK);
+    assert_int_equal(ema_modal_modes(s, fit, "lsce", &ms, &err), EMA_OK);
+    ema_lsfd_result_free(fit);
+    free(lam);
+    ema_stab_diagram_free(d);
+    ema_frf_set_free(s);
+    return ms;
+}
+
+/* The benchmark's noise-free ring test (ringgen frf --seed 1 --snr-db inf --no-rim): the roots
+ * by the Ehrlich-Aberth iteration give the modes that the companion matrix's eigenvalues give
+ * (the same count, each within 3e-6 in frequency and 1e-4 in damping; measured 6e-7 and 3.5e-6,
+ * the largest in the crowd below), each of the 11 separated lines of the truth in 20-320 Hz
+ * within 1e-7 and 1e-5 (measured 1.4e-9 and 5.5e-8, with either root finder). Of the 31 lines more than 0.1 % from every other, both find 29 within 0.1 %: the two
+ * missed (same-direction n = 15 and 18, 0.10 % and 0.17 % off) lie in the crowd n >= 10 whose
+ * half-power bands (14 Hz) cover lines 0.1-0.3 % apart; where the modes standing for that crowd
+ * fall moves with any setting (orders 56-64 and ir_skip 2-8 give 26-30 predicting backward,
+ * 28-30 predicting forward), so that count is not asserted. */
+static void ring_noise_free_root_finders(void **state)
+{
+    (void)state;
+    char dir[256], args[512], path[600];
+    assert_non_null(ema_test_tmpdir(dir, sizeof dir));
+    snprintf(args, sizeof args, "frf -o '%s' --seed 1 --snr-db inf --no-rim", dir);
+    if (ring_generate(args)) {
+        ring_remove_dir(dir);
+        print_message("# EMA_RINGGEN not set: skipped\n");
+        skip();
+    }
+    ring_truth *t = malloc(sizeof *t);
+    assert_non_null(t);
+    assert_int_equal(ring_truth_read(dir, t), 0);
+    snprintf(path, sizeof path, "%s/frf.uff", dir);
+    ema_mode_set *ma = ring_modes_by(path, 0), *mz = ring_modes_by(path, 1);
+    assert_int_equal(ma->n_modes, mz->n_modes);
+    double wf = 0, wz = 0;
+    for (size_t k = 0; k < ma->n_modes; k++) {
+        wf = fmax(wf, fabs(ma->modes[k].frequency_hz / mz->modes[k].frequency_hz - 1));
+        wz = fmax(wz, fabs(ma->modes[k].damping_ratio / mz->modes[k].damping_ratio - 1));
+    }
+    print_message("# %zu modes; Ehrlich-Aberth against zgeev: %.2g in frequency, %.2g in "
+                  "damping\n", ma->n_modes, wf, wz);
+    assert_true(wf < 3e-6);
+    assert_true(wz < 1e-4);
+    for (int c = 0; c < 2; c++) {
+        ring_score sc = ring_score_modes(t, c ? mz : ma, 20, 320, 1e-7, 1e-5);
+        size_t nl = 0, dist = ring_distinct_found(t, c ? mz : ma, 20, 320, 0.001, 0.001, &nl);
+        print_message("# %s: %zu of %zu separated lines within 1e-7 and 1e-5 (worst %.2g, %.2g); "
+                      "%zu of %zu distinct lines within 0.1 %%\n", c ? "zgeev" : "Ehrlich-Aberth",
+                      sc.found, sc.lines, sc.worst_f, sc.worst_d, dist, nl);
+        assert_true(sc.lines >= 11);
+        assert_int_equal(sc.found, sc.lines);
+    }
+    ema_mode_set_free(ma);
+    ema_mode_set_free(mz);
+    free(t);
+    ring_remove_dir(dir);
+}
+
+/* The ring test at 60 dB, seeds 1 and 2: at least 17 of the 31 lines more than 0.1 % from every
+ * other found within 0.1 %, every separated line in 40-300 Hz within 0.01 % and 0.5 %. Measured:
+ * 18 of 31, worst 0.0029 % and 0.07 %; LSCE predicting forward, 15 and 17 of 31, worst 0.010 %
+ * and 0.41 % (seeds 1-5: 18-19 against 15-17). */
+static void ring_distinct_lines_60db(void **state)
+{
+    (void)state;
+    for (int seed = 1; seed <= 2; seed++) {
+        char dir[256], args[512], path[600];
+        assert_non_null(ema_test_tmpdir(dir, sizeof dir));
+        snprintf(args, sizeof args, "frf -o '%s' --seed %d --snr-db 60 --no-rim", dir, seed);
+        if (ring_generate(args)) {
+            ring_remove_dir(dir);
+            print_message("# EMA_RINGGEN not set: skipped\n");
+            skip();
+        }
+        ring_truth *t = malloc(sizeof *t);
+        assert_non_null(t);
+        assert_int_equal(ring_truth_read(dir, t), 0);
+        snprintf(path, sizeof path, "%s/frf.uff", dir);
+        ema_mode_set *ms = ring_modes_by(path, 0);
+        size_t nl = 0, dist = ring_distinct_found(t, ms, 20, 320, 0.001, 0.001, &nl);
+        ring_score sc = ring_score_modes(t, ms, 40, 300, 1e-4, 5e-3);
+        print_message("# seed %d, 60 dB: %zu of %zu distinct lines within 0.1 %%; %zu of %zu "
+                      "separated lines within 0.01 %% and 0.5 %% (worst %.2g, %.2g)\n", seed, dist,
+                      nl, sc.found, sc.lines, sc.worst_f, sc.worst_d);
+        assert_true(nl >= 31);
+        assert_true(dist >= 17);
+        assert_true(sc.lines >= 10);
+        assert_int_equal(sc.found, sc.lines);
+        ema_mode_set_free(ms);
+        free(t);
+        ring_remove_dir(dir);
+    }
+}
+
 static void indicators_closed_form(void **state)
 {
     (void)state;
@@ -688,6 +837,9 @@ int main(void)
         cmocka_unit_test(bad_settings),
         cmocka_unit_test(stab_csv),
         cmocka_unit_test(ring_separated_lines),
+        cmocka_unit_test(close_pair_default_orders),
+        cmocka_unit_test(ring_noise_free_root_finders),
+        cmocka_unit_test(ring_distinct_lines_60db),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

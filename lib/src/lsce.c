@@ -261,8 +261,11 @@ static void mode_vectors(const double complex *z, size_t P, const double complex
                 vec[r * nv + c] = b[r + c * rows];
 }
 
-ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *cfg_in,
-                                ema_stab_diagram **out, ema_lsce_timing *tm, ema_error *err)
+/* The poles of every order; companion_only: the roots of every order by zgeev, never by the
+ * Ehrlich-Aberth iteration (the reference for the tests). */
+static ema_status lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg_in,
+                             ema_stab_diagram **out, ema_lsce_timing *tm, int companion_only,
+                             ema_error *err)
 {
     ema_modal_config cfg = cfg_in ? *cfg_in : ema_modal_config_default();
     ema_lsce_timing tmr;
@@ -518,7 +521,7 @@ ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *
          * algorithm on the companion matrix); the eigenvalues of the companion matrix are
          * taken at the first order and whenever the iteration does not converge. */
         int have = 0;
-        if (n_prev > 0 && n_prev < P) {
+        if (!companion_only && n_prev > 0 && n_prev < P) {
             double lr = 0;
             for (size_t r = 0; r < n_prev; r++)
                 lr += log(cabs(wr[r]));
@@ -614,8 +617,20 @@ done:
     return st;
 }
 
+ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *cfg,
+                                ema_stab_diagram **out, ema_lsce_timing *tm, ema_error *err)
+{
+    return lsce_poles(set, cfg, out, tm, 0, err);
+}
+
+ema_status ema_lsce_poles_companion(const ema_frf_set *set, const ema_modal_config *cfg,
+                                    ema_stab_diagram **out, ema_error *err)
+{
+    return lsce_poles(set, cfg, out, NULL, 1, err);
+}
+
 ema_status ema_lsce_poles(const ema_frf_set *set, const ema_modal_config *cfg,
                           ema_stab_diagram **out, ema_error *err)
 {
-    return ema_lsce_poles_timed(set, cfg, out, NULL, err);
+    return lsce_poles(set, cfg, out, NULL, 0, err);
 }

@@ -53,6 +53,12 @@ typedef struct ema_lsce_timing {
 ema_status ema_lsce_poles_timed(const ema_frf_set *set, const ema_modal_config *cfg,
                                 ema_stab_diagram **out, ema_lsce_timing *tm, ema_error *err);
 
+/* ema_lsce_poles() with the roots of every order taken as the eigenvalues of the block
+ * companion matrix (LAPACK zgeev) instead of the Ehrlich-Aberth iteration: the reference that
+ * the tests compare the iteration's poles and modes with. */
+ema_status ema_lsce_poles_companion(const ema_frf_set *set, const ema_modal_config *cfg,
+                                    ema_stab_diagram **out, ema_error *err);
+
 /* Roots of the monic matrix polynomial w^p I - sum_j B_j w^(p-j), B_j the m x m block at rows
  * (j - 1) m of C (p m x m, leading dimension ldc; the block companion matrix with first block
  * row [B_1 .. B_p] has these eigenvalues), by the Ehrlich-Aberth iteration from the p m
