@@ -170,42 +170,69 @@ ema_status ema_pole_uncertainty(const ema_frf_set *set, const ema_lsfd_result *f
         st = ema_fail(err, EMA_EINTERNAL, "uncertainty: dgeqrf %d", (int)info);
         goto done;
     }
-    double ss_all = 0;
-    for (size_t i = 0; i < nf; i++) {
-        const double complex *h = set->h + k0 + i * nl;
-        /* Residual of the fit and the model's derivatives by each pole (residues fixed). */
-        for (size_t k = 0; k < N; k++) {
-            double complex gq = ipow(iw[k], q), m = fit->lower[i] / (iw[k] * iw[k]) +
-                                                    fit->upper[i];
-            for (size_t j = 0; j < n; j++) {
-                double complex R = fit->residue[i + j * nf], l = fit->lambda[j];
-                double complex a = 1.0 / (iw[k] - l), b = 1.0 / (iw[k] - conj(l));
-                m += R * a + conj(R) * b;
-                double complex da = gq * (R * a * a + conj(R) * b * b);
-                double complex db = gq * I * (R * a * a - conj(R) * b * b);
-                D[k + 2 * j * rows] = creal(da);
-                D[N + k + 2 * j * rows] = cimag(da);
-                D[k + (2 * j + 1) * rows] = creal(db);
-                D[N + k + (2 * j + 1) * rows] = cimag(db);
-            }
-            double complex e = h[k] - gq * m;
-            r[k] = creal(e);
-            r[N + k] = cimag(e);
+    /* The derivatives of the model by the poles (residues fixed): for pole j with residue
+     * R = x + i y in an FRF, d/dRe(lambda) = x S_j + y T_j and d/dIm(lambda) = x T_j - y S_j,
+     * where S_j = (i w)^q (a^2 + b^2) and T_j = i (i w)^q (a^2 - b^2), a = 1/(i w - lambda),
+     * b = 1/(i w - conj lambda) (real and imaginary parts stacked), are the same for every FRF.
+     * Their projection onto the complement of the linear parameters, B = (I - Q Q^T) [S T], and
+     * its Gram matrix M = B^T B are computed once; per FRF the projected derivatives are D = B E
+     * (E block diagonal, 2 x 2 per pole, from the residues), so D^T D = E^T M E, D^T r = E^T B^T r:
+     * the same sums as projecting every FRF's derivatives, without a projection per FRF. */
+    double complex *ab = ema_calloc(2 * N * n, sizeof *ab);
+    double *M = ema_calloc(P * P, sizeof *M), *cr = ema_calloc(P, sizeof *cr);
+    if (!ab || !M || !cr) {
+        free(ab), free(M), free(cr);
+        st = ema_fail(err, EMA_ENOMEM, "uncertainty: out of memory");
+        goto done;
+    }
+    for (size_t k = 0; k < N; k++) {
+        double complex gq = ipow(iw[k], q);
+        for (size_t j = 0; j < n; j++) {
+            double complex l = fit->lambda[j];
+            double complex a = 1.0 / (iw[k] - l), b = 1.0 / (iw[k] - conj(l));
+            ab[2 * (k + j * N)] = a;
+            ab[2 * (k + j * N) + 1] = b;
+            double complex s = gq * (a * a + b * b), t = gq * I * (a * a - b * b);
+            D[k + 2 * j * rows] = creal(s);
+            D[N + k + 2 * j * rows] = cimag(s);
+            D[k + (2 * j + 1) * rows] = creal(t);
+            D[N + k + (2 * j + 1) * rows] = cimag(t);
         }
-        /* Project the derivatives: D <- (I - Q Q^T) D. */
-        info = LAPACKE_dormqr(LAPACK_COL_MAJOR, 'L', 'T', (lapack_int)rows, (lapack_int)P,
-                              (lapack_int)ncol, A, (lapack_int)rows, tau, D, (lapack_int)rows);
-        if (info) {
-            st = ema_fail(err, EMA_EINTERNAL, "uncertainty: dormqr %d", (int)info);
-            goto done;
-        }
+    }
+    info = LAPACKE_dormqr(LAPACK_COL_MAJOR, 'L', 'T', (lapack_int)rows, (lapack_int)P,
+                          (lapack_int)ncol, A, (lapack_int)rows, tau, D, (lapack_int)rows);
+    if (info == 0) {
         for (size_t c = 0; c < P; c++)
             memset(D + c * rows, 0, ncol * sizeof *D);
         info = LAPACKE_dormqr(LAPACK_COL_MAJOR, 'L', 'N', (lapack_int)rows, (lapack_int)P,
                               (lapack_int)ncol, A, (lapack_int)rows, tau, D, (lapack_int)rows);
-        if (info) {
-            st = ema_fail(err, EMA_EINTERNAL, "uncertainty: dormqr %d", (int)info);
-            goto done;
+    }
+    if (info) {
+        free(ab), free(M), free(cr);
+        st = ema_fail(err, EMA_EINTERNAL, "uncertainty: dormqr %d", (int)info);
+        goto done;
+    }
+    for (size_t a = 0; a < P; a++)
+        for (size_t b = 0; b <= a; b++) {
+            double u = 0;
+            for (size_t k = 0; k < rows; k++)
+                u += D[k + a * rows] * D[k + b * rows];
+            M[a + b * P] = M[b + a * P] = u;
+        }
+    double ss_all = 0;
+    for (size_t i = 0; i < nf; i++) {
+        const double complex *h = set->h + k0 + i * nl;
+        /* Residual of the fit. */
+        for (size_t k = 0; k < N; k++) {
+            double complex gq = ipow(iw[k], q), m = fit->lower[i] / (iw[k] * iw[k]) +
+                                                    fit->upper[i];
+            for (size_t j = 0; j < n; j++) {
+                double complex R = fit->residue[i + j * nf];
+                m += R * ab[2 * (k + j * N)] + conj(R) * ab[2 * (k + j * N) + 1];
+            }
+            double complex e = h[k] - gq * m;
+            r[k] = creal(e);
+            r[N + k] = cimag(e);
         }
         double ss = 0;
         for (size_t k = 0; k < rows; k++)
@@ -216,27 +243,47 @@ ema_status ema_pole_uncertainty(const ema_frf_set *set, const ema_lsfd_result *f
             double t = 0;
             for (size_t k = 0; k < rows; k++)
                 t += D[k + a * rows] * r[k];
-            g[a] += t;
-            for (size_t b = 0; b <= a; b++) {
-                double u = 0;
-                for (size_t k = 0; k < rows; k++)
-                    u += D[k + a * rows] * D[k + b * rows];
-                G[a + b * P] += u;
-                G[b + a * P] = G[a + b * P];
+            cr[a] = t;
+        }
+        /* E_j = [[x, -y], [y, x]]: the columns d/dRe, d/dIm of pole j in the basis S_j, T_j */
+        for (size_t j = 0; j < n; j++) {
+            double complex Rj = fit->residue[i + j * nf];
+            const double ej[4] = {creal(Rj), cimag(Rj), -cimag(Rj), creal(Rj)};
+            g[2 * j] += ej[0] * cr[2 * j] + ej[1] * cr[2 * j + 1];
+            g[2 * j + 1] += ej[2] * cr[2 * j] + ej[3] * cr[2 * j + 1];
+            for (size_t kk = 0; kk <= j; kk++) {
+                double complex Rk = fit->residue[i + kk * nf];
+                const double ek[4] = {creal(Rk), cimag(Rk), -cimag(Rk), creal(Rk)};
+                const double *mb = M + 2 * j + 2 * kk * P; /* M's block (j, kk) */
+                const double m00 = mb[0], m10 = mb[1], m01 = mb[P], m11 = mb[P + 1];
+                for (int s = 0; s < 2; s++) {
+                    /* u = E_j[:, s]^T M_jk */
+                    double u0 = ej[2 * s] * m00 + ej[2 * s + 1] * m10;
+                    double u1 = ej[2 * s] * m01 + ej[2 * s + 1] * m11;
+                    for (int t = 0; t < 2; t++) {
+                        double v = u0 * ek[2 * t] + u1 * ek[2 * t + 1];
+                        size_t ra = 2 * j + (size_t)s, cb = 2 * kk + (size_t)t;
+                        G[ra + cb * P] += v;
+                        if (kk != j)
+                            G[cb + ra * P] += v;
+                    }
+                }
             }
         }
         /* This FRF alone, each pole alone: its step and the step's noise covariance. */
         for (size_t j = 0; j < n; j++) {
-            double a2[4] = {0, 0, 0, 0}, b2[2] = {0, 0}, x[2], inv[4];
-            double *Da = D + 2 * j * rows, *Db = D + (2 * j + 1) * rows;
-            for (size_t k = 0; k < rows; k++) {
-                a2[0] += Da[k] * Da[k];
-                a2[1] += Da[k] * Db[k];
-                a2[3] += Db[k] * Db[k];
-                b2[0] += Da[k] * r[k];
-                b2[1] += Db[k] * r[k];
-            }
+            double complex Rj = fit->residue[i + j * nf];
+            const double x0 = creal(Rj), y0 = cimag(Rj);
+            const double *mb = M + 2 * j + 2 * j * P;
+            const double m00 = mb[0], m10 = mb[1], m11 = mb[P + 1];
+            /* Da = x S + y T, Db = -y S + x T (projected) */
+            double a2[4], b2[2], x[2], inv[4];
+            a2[0] = x0 * x0 * m00 + 2 * x0 * y0 * m10 + y0 * y0 * m11;
+            a2[1] = -x0 * y0 * m00 + (x0 * x0 - y0 * y0) * m10 + x0 * y0 * m11;
+            a2[3] = y0 * y0 * m00 - 2 * x0 * y0 * m10 + x0 * x0 * m11;
             a2[2] = a2[1];
+            b2[0] = x0 * cr[2 * j] + y0 * cr[2 * j + 1];
+            b2[1] = -y0 * cr[2 * j] + x0 * cr[2 * j + 1];
             double *xi = dj + 2 * (j + i * n), *ci = Cj + 4 * (j + i * n);
             if (!(s2_i > 0) || !solve2(a2, b2, x, inv)) {
                 ci[0] = ci[1] = ci[2] = ci[3] = NAN;
@@ -252,6 +299,7 @@ ema_status ema_pole_uncertainty(const ema_frf_set *set, const ema_lsfd_result *f
             Wd[2 * j + 1] += (a2[2] * x[0] + a2[3] * x[1]) / s2_i;
         }
     }
+    free(ab), free(M), free(cr);
     /* Joint step to the least-squares optimum and its linearised covariance. */
     {
         const size_t dofs = nf * (rows - ncol) - P;
