@@ -3,7 +3,9 @@
  * noise), `ema modes --method lsce` at its defaults (orders 2..60) stage by stage: reading the
  * UFF file, the band's impulse responses, the virtual responses, the QR, the poles per order,
  * the mode vectors, the stabilization classes, the selection, LSFD; best and median of 7 runs,
- * and the accuracy (distinct lines of the truth found within 0.1 %). Then 102 FRFs x 2000 lines
+ * and the accuracy (distinct lines of the truth found within 0.1 %); then the identification
+ * chain of `ema modes --method lsce` on that file (ema_identify, with the merging of modes found
+ * twice and the uncertainty per mode) by its own stage times. Then 102 FRFs x 2000 lines
  * (102 responses, one reference, 12 modes), model orders 2..100, then automatic selection and
  * LSFD; the same for pLSCF (orders 2..60, the scalar common denominator: m = 1), and pLSCF per
  * circumferential wavenumber on a ring of 34 points. */
@@ -194,6 +196,50 @@ static int bench_ring(void)
            "within 0.1 %%; poles to modes %.0fx (wall) and %.0fx (CPU) faster than the 14.2 s "
            "measured for sdypy-EMA's LSCE on the same data and machine\n",
            ms->n_modes, found, nl, 14.2 / t[T_LSCE][0], 14.2 / t[T_CPU][0]);
+    /* The identification chain of ema modes --method lsce on the same file (ema_identify: the
+     * screening, the merging of modes found twice and the uncertainty per mode besides), with
+     * its own stage times. */
+    {
+        ema_identify_timing it[RUNS];
+        size_t n_modes = 0;
+        for (int r = 0; r < RUNS; r++) {
+            ema_frf_set *s = NULL;
+            if (ema_uff_read_frf_set(path, &s, &err)) {
+                fprintf(stderr, "bench_lsce: %s\n", err.detail);
+                goto out;
+            }
+            ema_identify_config ic = ema_identify_config_default();
+            ic.method = 1;
+            ema_identify_result res;
+            if (ema_identify(s, &ic, &res, &err)) {
+                fprintf(stderr, "bench_lsce: identify: %s\n", err.detail);
+                ema_frf_set_free(s);
+                goto out;
+            }
+            it[r] = res.timing;
+            n_modes = res.modes->n_modes;
+            ema_identify_result_free(&res);
+            ema_frf_set_free(s);
+        }
+        static const char *const inames[] = {
+            "screening and route", "impulse responses (IFFT, SVD)", "least-squares matrix and QR",
+            "poles of every order", "mode vectors of every order", "classes and selection",
+            "LSFD, uncertainty, mode set", "the whole chain", "the whole chain, CPU time"};
+        printf("  ema_identify (ema modes --method lsce without reading and writing), best / median "
+               "of %d runs; %zu modes after merging those found twice:\n", RUNS, n_modes);
+        for (int k = 0; k < 9; k++) {
+            double v[RUNS];
+            for (int r = 0; r < RUNS; r++) {
+                const ema_identify_timing *q = &it[r];
+                const ema_stage_time *st[] = {&q->screening, &q->impulse, &q->least_squares,
+                                              &q->poles, &q->mode_vectors, &q->stabilization,
+                                              &q->lsfd, &q->total, &q->total};
+                v[r] = k == 8 ? st[k]->cpu_s : st[k]->wall_s;
+            }
+            qsort(v, RUNS, sizeof v[0], cmp_dbl);
+            printf("    %-34s %8.4f s  %8.4f s\n", inames[k], v[0], v[RUNS / 2]);
+        }
+    }
     rc = 0;
 out:
     ema_mode_set_free(ms);
