@@ -141,9 +141,10 @@ static int print_frequencies(FILE *t, const char *cmd, const char *params,
     size_t n_modes = 0;
     for (size_t j = 0; j < k; j++)
         n_modes += (size_t)rows[j].members;
-    fprintf(t, "# %s model, N = %d%s, %zu modes (doublets listed once)\n",
-            solver == EMA_TIRE_SOLVER_CONTINUOUS ? "continuous" : "finite-difference (DFT)", N,
-            origin, n_modes);
+    fprintf(t, "# %s model, %s = %d%s, %zu modes (doublets listed once)\n",
+            solver == EMA_TIRE_SOLVER_CONTINUOUS ? "continuous" : "finite-difference (DFT)",
+            solver == EMA_TIRE_SOLVER_CONTINUOUS ? "shapes sampled at N" : "N", N, origin,
+            n_modes);
     fprintf(t, "%-5s %-19s %3s %13s %11s\n", "mode", "family", "n", "frequency_hz",
             "damping_pct");
     int index = 1;
@@ -229,11 +230,12 @@ static int cmd_predict(int argc, char **argv)
     }
     if (!quiet) {
         FILE *t = output && strcmp(output, "-") == 0 ? stderr : stdout;
-        fprintf(t, "# %s model, N = %d%s, %zu modes (doublets listed once)\n",
+        fprintf(t, "# %s model, %s = %d%s, %zu modes (doublets listed once)\n",
                 solver == EMA_TIRE_SOLVER_CONTINUOUS ? "continuous"
                 : solver == EMA_TIRE_SOLVER_DENSE    ? "finite-difference (dense)"
                                                      : "finite-difference (DFT)",
-                N, origin, ms->n_modes);
+                solver == EMA_TIRE_SOLVER_CONTINUOUS ? "shapes sampled at N" : "N", N, origin,
+                ms->n_modes);
         fprintf(t, "%-5s %-19s %3s %13s %11s\n", "mode", "family", "n", "frequency_hz",
                 "damping_pct");
         for (size_t j = 0; j < ms->n_modes; j++) {
