@@ -509,17 +509,12 @@ static void write_evidence(ema_diagnose_result *r)
 #undef ADD
 }
 
-static int breaks_axisymmetry(ema_tire_effect e)
-{
-    return e == EMA_TIRE_EFFECT_NONUNIFORMITY || e == EMA_TIRE_EFFECT_SENSOR_MASS;
-}
-
 int ema_diagnose_check_wanted(const ema_diagnose_result *res)
 {
     if (!res || res->best != 0 || res->runner_up <= 0)
         return 0;
     const ema_diagnose_candidate *c = &res->cand[res->runner_up];
-    if (c->ok && c->aicc < res->cand[0].aicc && breaks_axisymmetry(c->effect))
+    if (c->ok && c->aicc < res->cand[0].aicc && !ema_tire_effect_symmetric(c->effect))
         return 1;
     return res->cand[0].noise_pct > 0 ? 2 : 0;
 }
@@ -576,7 +571,7 @@ void ema_diagnose_check_settle(ema_diagnose_result **res, ema_diagnose_result *w
     c.whole_set_n_modes = ws->n_modes;
     c.whole_set_best = ws->cand[ws->best].effect;
     c.whole_set_delta_aicc = cand_delta_aicc(ws, ws->best > 0 ? c.whole_set_best : c.effect);
-    c.adopted = ws->best > 0 && breaks_axisymmetry(c.whole_set_best);
+    c.adopted = ws->best > 0 && !ema_tire_effect_symmetric(c.whole_set_best);
     if (c.adopted) {
         ema_diagnose_result_free(r);
         *res = r = ws;
