@@ -97,14 +97,8 @@ static void whole_set_check(const char *cmd, const ema_frf_set *set, const doubl
     if (!st)
         st = ema_diagnose_measured_from_modes(ir.modes, &cfg->start, &m2, NULL, &err);
     if (!st) {
-        /* the identification's own uncertainty, by the mode's index as in a modes file */
-        for (size_t i = 0; i < m2->n_modes; i++) {
-            int k = m2->modes[i].order;
-            if (k >= 1 && (size_t)k <= ir.modes->n_modes &&
-                ir.modes->modes[k - 1].frequency_uncertainty_hz > 0)
-                m2->modes[i].frequency_uncertainty_hz =
-                    ir.modes->modes[k - 1].frequency_uncertainty_hz;
-        }
+        /* the identification's own uncertainty, as from a modes file */
+        ema_tire_measured_uncertainty_from_modes(m2, ir.modes);
         st = ema_diagnose_frf_evidence_compute(set, m2, &ev2, &err);
     }
     if (!st)

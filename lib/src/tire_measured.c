@@ -318,6 +318,14 @@ ema_status ema_tire_measured_read(const char *path, ema_tire_measured **out, ema
     return st;
 }
 
+/* v (Hz) into the modes of m of order idx. */
+static void set_uncertainty(ema_tire_measured *m, long idx, double v)
+{
+    for (size_t i = 0; i < m->n_modes; i++)
+        if (m->modes[i].order == idx)
+            m->modes[i].frequency_uncertainty_hz = v;
+}
+
 ema_status ema_tire_measured_read_uncertainty(ema_tire_measured *m, const char *path,
                                               ema_error *err)
 {
@@ -344,14 +352,20 @@ ema_status ema_tire_measured_read_uncertainty(ema_tire_measured *m, const char *
             goto done;
         }
         json_t *ji = json_object_get(o, "index");
-        long idx = json_is_integer(ji) ? (long)json_integer_value(ji) : (long)k + 1;
-        for (size_t i = 0; i < m->n_modes; i++)
-            if (m->modes[i].order == idx)
-                m->modes[i].frequency_uncertainty_hz = v;
+        set_uncertainty(m, json_is_integer(ji) ? (long)json_integer_value(ji) : (long)k + 1, v);
     }
 done:
     json_decref(root);
     return st;
+}
+
+void ema_tire_measured_uncertainty_from_modes(ema_tire_measured *m, const ema_mode_set *set)
+{
+    for (size_t k = 0; m && set && k < set->n_modes; k++) {
+        double v = set->modes[k].frequency_uncertainty_hz;
+        if (v > 0 && isfinite(v))
+            set_uncertainty(m, set->modes[k].index, v);
+    }
 }
 
 /* ---- classification of mode shapes ---- */

@@ -189,6 +189,11 @@ EMA_API ema_status ema_tire_measured_read(const char *path, ema_tire_measured **
 EMA_API ema_status ema_tire_measured_read_uncertainty(ema_tire_measured *m, const char *path,
                                                       ema_error *err);
 
+/* The same from a mode set in memory: each mode's frequency_uncertainty_hz (finite and > 0;
+ * others are skipped) into the modes of m whose order is that mode's index. */
+EMA_API void ema_tire_measured_uncertainty_from_modes(ema_tire_measured *m,
+                                                      const ema_mode_set *set);
+
 /* Outcome of the classification of one mode shape. */
 typedef struct ema_tire_classification {
     ema_tire_family family;      /* from the sidewall/tread phase; UNKNOWN if no sidewall DOF
